@@ -1,0 +1,1 @@
+"""Thin rclpy nodes: parameters, topics and timing wired to the pure modules."""

@@ -1,0 +1,88 @@
+"""recorder: every topic of the graph into a rosbag2-compatible MCAP bag.
+
+Messages are stored as received (raw CDR, no decoding); log time = receive time.
+The bag also holds the run's parameters (metadata record ``oossim``) and every node's
+effective parameters (topic ``oossim/parameters`` and metadata ``oossim_nodes``).
+"""
+
+import importlib
+import time
+from pathlib import Path
+
+from rclpy.qos import QoSProfile
+
+from .. import __version__, topics
+from ..bag_writer import BagWriter, default_qos
+from .runtime import OossimNode, qos_for, run
+
+
+def message_class(type_name: str):
+    pkg, _, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def qos_dict(q: QoSProfile) -> dict:
+    """The QoS in rosbag2's offered_qos_profiles form."""
+    return default_qos(history=q.history.name.lower(), depth=q.depth,
+                       reliability=q.reliability.name.lower(),
+                       durability=q.durability.name.lower())
+
+
+class RecorderNode(OossimNode):
+    def __init__(self):
+        super().__init__('recorder')
+        p = self.p
+        if not p['bag_dir']:
+            raise ValueError("parameter 'recorder.bag_dir' is empty; allowed: a path that "
+                             "does not exist yet")
+        if Path(p['bag_dir']).exists():
+            raise ValueError(f"parameter 'recorder.bag_dir' = {p['bag_dir']!r} already exists; "
+                             "allowed: a path that does not exist yet")
+        wanted = [t.strip() for t in p['topics'].split(',') if t.strip()]
+        by_name = {t.name: t for t in topics.ALL}
+        unknown = [t for t in wanted if t not in by_name]
+        if unknown:
+            raise ValueError(f"parameter 'recorder.topics' names unknown topic {unknown[0]!r}; "
+                             f"allowed: {', '.join(by_name)}")
+        chosen = [by_name[t] for t in wanted] if wanted else list(topics.ALL)
+        self.writer = BagWriter(p['bag_dir'], flush_interval_s=p['flush_interval'])
+        run_params = ''
+        if p['run_parameters_file']:
+            run_params = Path(p['run_parameters_file']).read_text()
+        self.writer.add_metadata('oossim', {
+            'package_version': __version__, 'scenario': p['scenario'], 'seed': str(p['seed']),
+            'run_parameters': run_params, 'created_unix_ns': str(time.time_ns())})
+        self.node_parameters: list[str] = []
+        self._subs = []
+        for t in chosen:
+            resolved = self.resolve_topic_name(t.name)
+            channel = self.writer.add_topic(resolved, t.type, [qos_dict(qos_for(t))])
+            self._subs.append(self.create_subscription(
+                message_class(t.type), t.name,
+                lambda data, ch=channel, params=(t is topics.PARAMETERS): self._on_message(
+                    ch, data, params),
+                qos_for(t), raw=True))
+        self.counters['messages'] = 0
+        # chunks also reach the disk while no message arrives
+        self.create_timer(p['flush_interval'], self.writer.flush)
+
+    def _on_message(self, channel: int, data: bytes, node_parameters: bool):
+        now = time.time_ns()
+        self.writer.write(channel, data, now, now)
+        self.counters['messages'] += 1
+        if node_parameters:
+            from rclpy.serialization import deserialize_message
+            from std_msgs.msg import String
+            self.node_parameters.append(deserialize_message(data, String).data)
+
+    def on_shutdown(self):
+        if self.node_parameters:
+            self.writer.add_metadata('oossim_nodes', {
+                f'node_{i}': text for i, text in enumerate(self.node_parameters)})
+        self.writer.close()
+        self.get_logger().info(f"bag closed: {self.p['bag_dir']} "
+                               f"({self.counters['messages']} messages)")
+
+
+def main():
+    run(RecorderNode)

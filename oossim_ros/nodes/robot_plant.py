@@ -1,0 +1,203 @@
+"""robot_plant: the facility's robot carrying the mock-up; owns simulated time.
+
+lockstep: publish the state of step k (and /clock), wait for the command stamped k,
+step, repeat; a missing command is re-requested by re-sending step k, and after
+``lockstep_max_retries`` the step advances with the held command (counted).
+realtime: a wall-clock timer steps at 1/T with the last command received.
+"""
+
+import time
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from .. import rotation, topics
+from ..carrier_plant import CarrierPlant
+from . import messages
+from .runtime import OossimNode, run, qos_for
+
+PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup_size',
+              'contact_enabled', 'contact_position', 'contact_stiffness', 'contact_damping',
+              'servo_kp_lin', 'servo_kd_lin', 'servo_kp_rot', 'servo_kd_rot',
+              'initial_position', 'initial_orientation')
+LOOP_TOPICS = (topics.FT_RAW, topics.FT_WRENCH, topics.SAT_TWIST, topics.DELAY_TWIST,
+               topics.TDPA_TWIST)
+
+
+def com_to_point_twist(twist_com: np.ndarray, com_offset_world: np.ndarray) -> np.ndarray:
+    """Twist of the point S = C − r (r = COM offset from S, world): v_S = v_C − ω × r."""
+    v, w = twist_com[:3], twist_com[3:]
+    return np.concatenate((v - np.cross(w, com_offset_world), w))
+
+
+class RobotPlantNode(OossimNode):
+    def __init__(self):
+        super().__init__('robot_plant')
+        p = self.p
+        kw = {k: p[k] for k in PLANT_KEYS}
+        kw['mockup_inertia'] = np.reshape(p['mockup_inertia'], (3, 3)).tolist()
+        self.plant = CarrierPlant(**kw)
+        self.period_ns = int(round(p['control_period'] * 1e9))
+        self.total_steps = int(round(p['duration'] / p['control_period'])) or None
+        self.k = 0
+        self.held = np.zeros(6)
+        self.started = False
+        self.finished = False
+        self.exit_code = 0
+        self._outputs = []
+        self._sent_wall = 0.0
+        self._retries = 0
+        self.counters.update(steps=0, lockstep_retries=0, lockstep_misses=0, held_commands=0)
+        pubs = {}
+        for t, typ in ((topics.CLOCK, Clock), (topics.JOINT_STATES, JointState),
+                       (topics.TCP_POSE, PoseStamped), (topics.TCP_TWIST, TwistStamped),
+                       (topics.CONTACT_WRENCH, WrenchStamped), (topics.FT_RAW, WrenchStamped)):
+            pubs[t.name] = self.create_publisher(typ, t.name, qos_for(t))
+        self.pubs = pubs
+        self.latest_cmd: tuple[int, np.ndarray] | None = None
+        self.create_subscription(TwistStamped, topics.TDPA_TWIST.name, self._on_command,
+                                 qos_for(topics.TDPA_TWIST))
+        self._wait_for = [n for n in p['wait_for_nodes'].split(',') if n.strip()]
+        self._startup_deadline = time.monotonic() + p['startup_timeout']
+        self._ready_since = None
+        self._timer = self.create_timer(0.01, self._on_startup_tick)
+
+    # --- start-up -----------------------------------------------------------------
+    def _graph_ready(self) -> bool:
+        names = set(self.get_node_names())
+        if any(n.strip() not in names for n in self._wait_for):
+            return False
+        if not self._wait_for:
+            return True
+        return all(self.count_publishers(t.name) > 0 and self.count_subscribers(t.name) > 0
+                   for t in LOOP_TOPICS)
+
+    def _on_startup_tick(self):
+        now = time.monotonic()
+        if not self._graph_ready():
+            self._ready_since = None
+            if now > self._startup_deadline:
+                missing = sorted(set(n.strip() for n in self._wait_for) -
+                                 set(self.get_node_names()))
+                self.get_logger().error(f'graph incomplete after startup_timeout; '
+                                        f'missing nodes: {missing}')
+                self.exit_code, self.finished = 3, True
+            return
+        if self._ready_since is None:
+            self._ready_since = now
+        if now - self._ready_since < 0.3:     # let endpoint matching settle
+            return
+        self._timer.cancel()
+        self.started = True
+        self._publish_state()
+        if self.p['timing'] == 'lockstep':
+            self._timer = self.create_timer(0.01, self._on_watchdog)
+        else:
+            self._timer = self.create_timer(self.p['control_period'], self._on_realtime_tick)
+
+    # --- stepping -----------------------------------------------------------------
+    def _stamp(self, k: int) -> int:
+        return k * self.period_ns
+
+    def _publish_state(self):
+        ns = self._stamp(self.k)
+        pl = self.plant
+        pos, quat = pl.tcp_pose()
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = divmod(ns, 1_000_000_000)
+        js = JointState()
+        messages.set_stamp(js, ns, topics.FRAME_WORLD)
+        js.name = list(pl.joint_names)
+        js.position = [float(x) for x in pl.joint_positions()]
+        js.velocity = [float(x) for x in pl.joint_velocities()]
+        out = [(self.pubs[topics.CLOCK.name], clock),
+               (self.pubs[topics.JOINT_STATES.name], js),
+               (self.pubs[topics.TCP_POSE.name],
+                messages.pose_msg(pos, quat, ns, topics.FRAME_WORLD)),
+               (self.pubs[topics.TCP_TWIST.name],
+                messages.twist_msg(pl.tcp_twist(), ns, topics.FRAME_WORLD)),
+               (self.pubs[topics.CONTACT_WRENCH.name],
+                messages.wrench_msg(pl.contact_wrench_world(), ns, topics.FRAME_WORLD)),
+               (self.pubs[topics.FT_RAW.name],
+                messages.wrench_msg(pl.flange_wrench(), ns, topics.FRAME_SENSOR))]
+        self._outputs = out
+        self._resend()
+
+    def _resend(self):
+        for pub, msg in self._outputs:
+            pub.publish(msg)
+        self._sent_wall = time.monotonic()
+
+    def _advance(self, cmd_com: np.ndarray):
+        """Apply the command (COM twist, world) for one period and publish step k+1."""
+        _, quat = self.plant.tcp_pose()
+        r_world = rotation.to_matrix(quat) @ np.asarray(self.p['mockup_com'])
+        cmd = com_to_point_twist(cmd_com, r_world)
+        if self.k == 0 and self.p['match_initial_command']:
+            self.plant.set_velocity(cmd)
+        self.plant.step(cmd)
+        self.held = cmd_com
+        self.k += 1
+        self._retries = 0
+        self.counters['steps'] = self.k
+        self._publish_state()
+        self.maybe_publish_diagnostics(self._stamp(self.k))
+        if self.total_steps is not None and self.k >= self.total_steps:
+            self.finished = True
+
+    def _on_command(self, msg: TwistStamped):
+        if msg.header.frame_id != topics.FRAME_WORLD:
+            self.count('rejected_frame')
+            return
+        cmd = messages.twist_vec(msg)
+        if not messages.valid(cmd):
+            self.count('rejected_invalid')
+            return
+        ns = messages.stamp_ns(msg)
+        if not self.started or self.finished:
+            return
+        if self.p['timing'] == 'realtime':
+            if self.latest_cmd is not None and ns <= self.latest_cmd[0]:
+                self.count('stale_commands')
+                return
+            self.latest_cmd = (ns, cmd)
+            return
+        if ns == self._stamp(self.k):
+            self._advance(cmd)
+        elif ns < self._stamp(self.k):
+            self.count('stale_commands')
+        else:
+            self.count('rejected_future')
+
+    def _on_watchdog(self):
+        if self.finished or time.monotonic() - self._sent_wall < self.p['lockstep_timeout']:
+            return
+        if self._retries < self.p['lockstep_max_retries']:
+            self._retries += 1
+            self.count('lockstep_retries')
+            self.get_logger().warning(f'no command for step {self.k}; re-sending it')
+            self._resend()
+        else:
+            self.count('lockstep_misses')
+            self.get_logger().warning(f'step {self.k} advanced with the held command')
+            self._advance(self.held)
+
+    def _on_realtime_tick(self):
+        if self.finished:
+            return
+        expected = self._stamp(self.k)
+        if self.latest_cmd is not None and self.latest_cmd[0] == expected:
+            cmd = self.latest_cmd[1]
+        else:
+            cmd = self.held if self.latest_cmd is None else self.latest_cmd[1]
+            self.count('held_commands')
+        self._advance(cmd)
+
+    def on_shutdown(self):
+        self.maybe_publish_diagnostics(self._stamp(self.k), force=True)
+
+
+def main():
+    run(RobotPlantNode)

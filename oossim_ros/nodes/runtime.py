@@ -1,0 +1,156 @@
+"""What every node shares: parameter declaration and validation, QoS, diagnostics,
+start-up and clean shutdown on SIGINT/SIGTERM."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+from typing import Callable
+
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import String
+
+from .. import __version__, topics
+from ..parameters import BOOL, DOUBLE, DOUBLE_ARRAY, INT, NODE_PARAMETERS, ParameterError
+
+# Lockstep loses a step if a message is lost: reliable, with room for bursts.
+LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def qos_for(topic: topics.Topic) -> QoSProfile:
+    return LATCHED_QOS if topic.latched else LOOP_QOS
+
+
+def _descriptor(spec) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=f'{spec.description} ({spec.allowed()})', read_only=True)
+    if spec.type == DOUBLE and spec.min is not None and spec.max is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.min),
+                                                     to_value=float(spec.max))]
+    if spec.type == INT and spec.min is not None and spec.max is not None:
+        d.integer_range = [IntegerRange(from_value=int(spec.min), to_value=int(spec.max))]
+    return d
+
+
+class OossimNode(Node):
+    """Base node: declares and validates its table in parameters.NODE_PARAMETERS."""
+
+    def __init__(self, name: str):
+        super().__init__(name, automatically_declare_parameters_from_overrides=False)
+        self.counters: dict[str, int] = {}
+        self.p = self._declare(name)
+        self._param_pub = self.create_publisher(String, topics.PARAMETERS.name, LATCHED_QOS)
+        self._param_pub.publish(String(data=yaml.safe_dump(
+            {'node': self.get_fully_qualified_name(), 'package_version': __version__,
+             'parameters': self.p}, sort_keys=False)))
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                               LOOP_QOS)
+        self._last_diag_ns: int | None = None
+
+    def _declare(self, name: str) -> dict:
+        overrides = self._parameter_overrides  # values given on the command line / file
+        unknown = sorted(set(overrides) - {s.name for s in NODE_PARAMETERS[name]}
+                         - {'use_sim_time'})
+        if unknown:
+            raise ParameterError(f"unknown parameter '{name}.{unknown[0]}'")
+        values = {}
+        for spec in NODE_PARAMETERS[name]:
+            given = overrides[spec.name].value if spec.name in overrides else spec.default
+            if spec.type == DOUBLE and isinstance(given, int) and not isinstance(given, bool):
+                given = float(given)
+            if spec.type == DOUBLE_ARRAY and given is not None:
+                given = list(given)
+            values[spec.name] = spec.validate(given, name)
+            self.declare_parameter(spec.name, values[spec.name] if spec.type != BOOL
+                                   else bool(values[spec.name]), _descriptor(spec))
+        return values
+
+    def on_shutdown(self) -> None:
+        """Called once before the node is destroyed (override to flush or report)."""
+
+    def count(self, key: str, n: int = 1) -> None:
+        self.counters[key] = self.counters.get(key, 0) + n
+
+    def maybe_publish_diagnostics(self, stamp_ns: int, force: bool = False) -> None:
+        """Publish counters as DiagnosticArray every diagnostics_period of message time."""
+        period_ns = int(self.p['diagnostics_period'] * 1e9)
+        if not force and self._last_diag_ns is not None and \
+                stamp_ns - self._last_diag_ns < period_ns:
+            return
+        self._last_diag_ns = stamp_ns
+        msg = DiagnosticArray()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        rejected = sum(v for k, v in self.counters.items() if k.startswith('rejected'))
+        status = DiagnosticStatus(level=DiagnosticStatus.OK if not rejected else
+                                  DiagnosticStatus.WARN, name=self.get_name(),
+                                  hardware_id='oossim_ros',
+                                  message='ok' if not rejected else f'{rejected} inputs rejected')
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counters.items())]
+        msg.status = [status]
+        self._diag_pub.publish(msg)
+
+
+class _Stop(Exception):
+    pass
+
+
+def run(factory: Callable[[], OossimNode], executor: str | None = None) -> None:
+    """Create the node, spin it until SIGINT/SIGTERM or node.finished, exit cleanly.
+
+    A parameter error exits with status 2 and a message naming the parameter.
+    """
+    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {'signal': None}
+
+    def on_signal(signum, _frame):
+        stop['signal'] = signum
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = None
+    code = 0
+    try:
+        try:
+            node = factory()
+        except (ParameterError, ValueError) as exc:
+            print(f'[{_node_name(factory)}] error: {exc}', file=sys.stderr, flush=True)
+            code = 2
+            return
+        kind = executor or os.environ.get('OOSSIM_EXECUTOR', 'single')
+        if kind == 'events':
+            from rclpy.experimental import EventsExecutor
+            ex = EventsExecutor()
+        else:
+            ex = rclpy.executors.SingleThreadedExecutor()
+        ex.add_node(node)
+        while stop['signal'] is None and not getattr(node, 'finished', False):
+            ex.spin_once(timeout_sec=0.05)
+        node.on_shutdown()
+    except KeyboardInterrupt:
+        if node is not None:
+            node.on_shutdown()
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+        sys.stdout.flush()
+        if code:
+            sys.exit(code)
+        code = getattr(node, 'exit_code', 0) if node is not None else 0
+    sys.exit(code)
+
+
+def _node_name(factory) -> str:
+    return getattr(factory, 'NAME', getattr(factory, '__name__', 'node'))

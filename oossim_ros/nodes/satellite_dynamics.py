@@ -1,0 +1,38 @@
+"""satellite_dynamics: contact wrench -> twist v1 of the free-floating satellite (admittance)."""
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
+
+from .. import topics
+from ..rigid_body import RigidBody
+from . import messages
+from .runtime import run
+from .step_node import StepNode
+
+
+class SatelliteDynamicsNode(StepNode):
+    def __init__(self):
+        super().__init__('satellite_dynamics')
+        p = self.p
+        self.body = RigidBody(p['mass'], np.reshape(p['inertia'], (3, 3)),
+                              p['initial_position'], p['initial_orientation'], p['initial_twist'])
+        self.twist_pub = self.output(topics.SAT_TWIST, TwistStamped)
+        self.pose_pub = self.output(topics.SAT_POSE, PoseStamped)
+        self.energy_pub = self.output(topics.SAT_ENERGY, Vector3Stamped)
+        self.add_input(topics.FT_WRENCH, WrenchStamped, topics.FRAME_WORLD, messages.wrench_vec)
+
+    def compute(self, stamp, values):
+        self.body.step_euler(values[topics.FT_WRENCH.name], self.p['control_period'])
+        s = self.body.state
+        # energy: x = stored kinetic energy H, y = integrator's observed energy,
+        # z = energy its correction dissipated (the explicit Euler scheme has none).
+        return [(self.twist_pub, messages.twist_msg(self.body.twist_world(), stamp,
+                                                    topics.FRAME_WORLD)),
+                (self.pose_pub, messages.pose_msg(s.position, s.orientation, stamp,
+                                                  topics.FRAME_WORLD)),
+                (self.energy_pub, messages.vector3_msg(self.body.kinetic_energy(), 0.0, 0.0,
+                                                       stamp, topics.FRAME_SATELLITE))]
+
+
+def main():
+    run(SatelliteDynamicsNode)

@@ -1,0 +1,224 @@
+"""Every node's parameters: name, default, description, allowed range. Pure (no ROS).
+
+The nodes declare these through rclpy; ``scripts/run_sim.sh`` validates overrides
+against the same table before anything starts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+DOUBLE, INT, BOOL, STRING = 'double', 'int', 'bool', 'string'
+DOUBLE_ARRAY = 'double_array'
+
+
+class ParameterError(ValueError):
+    """A parameter value outside its allowed range (message names the parameter)."""
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    type: str
+    default: Any
+    description: str
+    min: float | None = None
+    max: float | None = None
+    choices: tuple = ()
+    length: int | None = None      # exact length of an array parameter
+    unit: str = ''
+
+    def allowed(self) -> str:
+        if self.choices:
+            return 'one of ' + ' | '.join(map(str, self.choices))
+        parts = []
+        if self.type == DOUBLE_ARRAY:
+            parts.append(f'{self.length} values' if self.length else 'a list')
+        if self.min is not None or self.max is not None:
+            lo = '-inf' if self.min is None else f'{self.min:g}'
+            hi = 'inf' if self.max is None else f'{self.max:g}'
+            parts.append(f'in [{lo}, {hi}]' + (f' {self.unit}' if self.unit else ''))
+        return ', '.join(parts) or self.type
+
+    def validate(self, value: Any, node: str = '') -> Any:
+        """Return the value coerced to the spec's type or raise ParameterError."""
+        where = f'{node}.{self.name}' if node else self.name
+
+        def fail(why: str) -> ParameterError:
+            return ParameterError(f"parameter '{where}' = {value!r} {why}; allowed: {self.allowed()}")
+
+        def number(v: Any, integer: bool) -> float | int:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise fail('is not a number')
+            if integer and (not float(v).is_integer()):
+                raise fail('is not an integer')
+            if not math.isfinite(v):
+                raise fail('is not finite')
+            if (self.min is not None and v < self.min) or (self.max is not None and v > self.max):
+                raise fail('is out of range')
+            return int(v) if integer else float(v)
+
+        if self.type == DOUBLE:
+            return number(value, False)
+        if self.type == INT:
+            return number(value, True)
+        if self.type == BOOL:
+            if not isinstance(value, bool):
+                raise fail('is not true/false')
+            return value
+        if self.type == STRING:
+            if not isinstance(value, str):
+                raise fail('is not a string')
+            if self.choices and value not in self.choices:
+                raise fail('is not allowed')
+            return value
+        if not isinstance(value, (list, tuple)):
+            raise fail('is not a list')
+        if self.length is not None and len(value) != self.length:
+            raise fail(f'has {len(value)} values')
+        return [number(v, False) for v in value]
+
+
+def _d(name, default, description, lo=None, hi=None, unit=''):
+    return Spec(name, DOUBLE, float(default), description, lo, hi, unit=unit)
+
+
+def _i(name, default, description, lo=None, hi=None):
+    return Spec(name, INT, int(default), description, lo, hi)
+
+
+def _v(name, default, description, lo=None, hi=None, unit=''):
+    return Spec(name, DOUBLE_ARRAY, [float(x) for x in default], description, lo, hi,
+                length=len(default), unit=unit)
+
+
+def _s(name, default, description, choices=()):
+    return Spec(name, STRING, default, description, choices=tuple(choices))
+
+
+def _b(name, default, description):
+    return Spec(name, BOOL, bool(default), description)
+
+
+CONTROL_PERIOD = _d('control_period', 0.001, 'sample time T of the loop', 1e-4, 0.1, 's')
+SEED = _i('seed', 0, 'seed of the random generators (noise, delay models)', 0, 2**31 - 1)
+GRAVITY = _v('gravity', [0.0, 0.0, -9.81], 'gravity vector in the world frame', -20, 20, 'm/s^2')
+DIAG_PERIOD = _d('diagnostics_period', 1.0, 'period of the diagnostics message (message time)',
+                 0.01, 60, 's')
+
+NODE_PARAMETERS: dict[str, list[Spec]] = {
+    'ft_sensor': [
+        CONTROL_PERIOD, SEED, GRAVITY, DIAG_PERIOD,
+        _d('payload_mass', 100.0, 'known mock-up mass removed from the raw wrench', 0, 1e4, 'kg'),
+        _v('payload_com', [0.0, 0.0, -0.3], 'known mock-up centre of mass in the sensor frame',
+           -5, 5, 'm'),
+        _d('noise_force_std', 0.2, 'standard deviation of the Gaussian force noise', 0, 1e3, 'N'),
+        _d('noise_torque_std', 0.02, 'standard deviation of the Gaussian torque noise',
+           0, 1e3, 'N*m'),
+    ],
+    'satellite_dynamics': [
+        CONTROL_PERIOD, DIAG_PERIOD,
+        _s('integrator', 'euler', 'time integration scheme of the free-floating body', ['euler']),
+        _d('mass', 100.0, 'satellite mass m', 1e-3, 1e6, 'kg'),
+        _v('inertia', [10.0, 0, 0, 0, 10.0, 0, 0, 0, 10.0],
+           'inertia tensor I about the centre of mass, body frame, row-major 3x3',
+           -1e6, 1e6, 'kg*m^2'),
+        _v('initial_position', [0.0, 0.0, 1.2], 'initial centre-of-mass position (world)',
+           -100, 100, 'm'),
+        _v('initial_orientation', [1.0, 0.0, 0.0, 0.0],
+           'initial attitude quaternion w, x, y, z (body to world)', -1, 1),
+        _v('initial_twist', [0.0] * 6,
+           'initial twist: linear velocity (world) and angular velocity (world axes)',
+           -100, 100),
+    ],
+    'delay_channel': [
+        CONTROL_PERIOD, DIAG_PERIOD,
+        _d('delay_ms', 0.0, 'constant delay of the command path; mu = round(delay/T) samples',
+           0, 5000, 'ms'),
+        _s('initial_fill', 'first', 'output before mu samples arrived: the first input or zeros',
+           ['first', 'zero']),
+    ],
+    'tdpa': [
+        CONTROL_PERIOD, DIAG_PERIOD,
+        _s('pc_mode', 'standard', 'passivity controller: off (observer only) or standard',
+           ['off', 'standard']),
+        _d('beta_max', 1.0, 'saturation of the damping beta', 0, 1e6, 'm/(N*s)'),
+        _d('force_epsilon', 1e-3, 'below this |F| no damping is applied (energy kept pending)',
+           0, 1e3, 'N'),
+    ],
+    'robot_plant': [
+        CONTROL_PERIOD, DIAG_PERIOD,
+        _s('timing', 'lockstep', 'lockstep: step when the command arrives (sim time); '
+           'realtime: wall-clock timer, last command held', ['lockstep', 'realtime']),
+        _d('duration', 2.0, 'simulated duration of the run; 0 runs until stopped', 0, 1e6, 's'),
+        _i('substeps', 2, 'physics steps per control period', 1, 100),
+        _d('lockstep_timeout', 0.5, 'wall time to wait for a step command before re-sending',
+           1e-3, 60, 's'),
+        _i('lockstep_max_retries', 4, 're-sends of a step before advancing with the held command',
+           0, 1000),
+        _d('startup_timeout', 30.0, 'wall time to wait for the rest of the graph', 0.1, 600, 's'),
+        _s('wait_for_nodes', 'ft_sensor,satellite_dynamics,delay_channel,tdpa,recorder',
+           'comma-separated node names to wait for before step 0 (empty: none)'),
+        _b('match_initial_command', True,
+           'start the mechanism already moving at the first command (no start transient)'),
+        _d('mockup_mass', 100.0, 'mock-up mass', 1e-3, 1e4, 'kg'),
+        _v('mockup_inertia', [10.0, 0, 0, 0, 10.0, 0, 0, 0, 10.0],
+           'mock-up inertia about its centre of mass, sensor frame, row-major 3x3',
+           -1e5, 1e5, 'kg*m^2'),
+        _v('mockup_com', [0.0, 0.0, -0.3], 'mock-up centre of mass in the sensor frame',
+           -5, 5, 'm'),
+        _v('mockup_size', [0.6, 0.6, 0.6], 'mock-up box edge lengths', 0.01, 10, 'm'),
+        _v('initial_position', [0.0, 0.0, 1.5], 'initial FT sensor origin (world)', -100, 100, 'm'),
+        _v('initial_orientation', [1.0, 0.0, 0.0, 0.0],
+           'initial sensor attitude quaternion w, x, y, z', -1, 1),
+        _b('contact_enabled', True, 'place the contact object (a wall facing -x)'),
+        _d('contact_position', 0.315, 'x of the contact object face (world)', -100, 100, 'm'),
+        _d('contact_stiffness', 2e4, 'contact stiffness', 1.0, 1e8, 'N/m'),
+        _d('contact_damping', 50.0, 'contact damping', 0.0, 1e6, 'N*s/m'),
+        _v('push_wrench', [0.0] * 6, 'external push on the mock-up COM: force, torque (world)',
+           -1e5, 1e5),
+        _d('push_start', 0.0, 'time the push begins', 0, 1e6, 's'),
+        _d('push_duration', 0.0, 'duration of the push (0: none)', 0, 1e6, 's'),
+        _d('servo_kp_lin', 2e6, 'translational servo stiffness', 1.0, 1e10, 'N/m'),
+        _d('servo_kd_lin', 3e4, 'translational servo damping', 0.0, 1e9, 'N*s/m'),
+        _d('servo_kp_rot', 2e5, 'rotational servo stiffness', 1.0, 1e10, 'N*m/rad'),
+        _d('servo_kd_rot', 3e3, 'rotational servo damping', 0.0, 1e9, 'N*m*s/rad'),
+    ],
+    'recorder': [
+        _s('bag_dir', '', 'bag directory to create (must not exist)'),
+        _s('scenario', '', 'scenario name stored in the bag'),
+        SEED,
+        _s('run_parameters_file', '', 'YAML file of the run\'s effective parameters, stored in the bag'),
+        _d('flush_interval', 0.5, 'the bag on disk is at most this old (wall time)', 0.01, 10, 's'),
+        _s('topics', '', 'comma-separated topics to record (empty: the whole graph)'),
+    ],
+}
+
+
+def spec_of(node: str, name: str) -> Spec:
+    for s in NODE_PARAMETERS[node]:
+        if s.name == name:
+            return s
+    raise KeyError(name)
+
+
+def validate_node(node: str, values: dict[str, Any]) -> dict[str, Any]:
+    """Defaults overlaid with ``values``, validated. Unknown names raise ParameterError."""
+    if node not in NODE_PARAMETERS:
+        raise ParameterError(f"unknown node '{node}'; nodes: {', '.join(NODE_PARAMETERS)}")
+    specs = {s.name: s for s in NODE_PARAMETERS[node]}
+    unknown = sorted(set(values) - set(specs) - {'use_sim_time'})
+    if unknown:
+        raise ParameterError(f"unknown parameter '{node}.{unknown[0]}'; "
+                             f"{node} has: {', '.join(specs)}")
+    out = {}
+    for name, spec in specs.items():
+        out[name] = spec.validate(values.get(name, spec.default), node)
+    return out
+
+
+def defaults(node: str) -> dict[str, Any]:
+    return {s.name: s.default for s in NODE_PARAMETERS[node]}
+

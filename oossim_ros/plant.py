@@ -1,0 +1,76 @@
+"""Robot plant interface used by the ``robot_plant`` node (pure, no ROS).
+
+A plant is a position-controlled mechanism carrying the mock-up through an FT
+sensor. Frames: world (z up); sensor frame S (FT sensor origin at the flange,
+fixed to the mock-up). Twists are ``[v, ω]``: linear velocity of the sensor
+origin and angular velocity, both in world axes. Wrenches are ``[f, τ]``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Payload:
+    """Mock-up inertial parameters (sensor frame S)."""
+
+    mass: float            # kg
+    com: np.ndarray        # (3,) m, centre of mass in S
+    inertia: np.ndarray    # (3, 3) kg·m², about the COM, S axes
+
+
+class Plant(ABC):
+    """Robot carrying the mock-up; one ``step`` is one control period T."""
+
+    joint_names: list[str]
+    payload: Payload
+
+    @property
+    @abstractmethod
+    def time(self) -> float:
+        """Simulated time in s (step_count · T)."""
+
+    @property
+    @abstractmethod
+    def step_count(self) -> int:
+        """Control periods stepped so far."""
+
+    @abstractmethod
+    def set_velocity(self, twist: np.ndarray) -> None:
+        """Make the mock-up move at ``twist`` now (joint and setpoint velocities)."""
+
+    @abstractmethod
+    def step(self, cmd_twist: np.ndarray) -> None:
+        """Advance T, servoing to the setpoint integrated from ``cmd_twist`` (held)."""
+
+    @abstractmethod
+    def joint_positions(self) -> np.ndarray:
+        """Joint positions (m or rad), order of ``joint_names``."""
+
+    @abstractmethod
+    def joint_velocities(self) -> np.ndarray:
+        """Joint velocities (m/s or rad/s)."""
+
+    @abstractmethod
+    def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Sensor frame in world: position (3,) m, quaternion (4,) w, x, y, z."""
+
+    @abstractmethod
+    def tcp_twist(self) -> np.ndarray:
+        """(6,) world-axes twist of the sensor origin, m/s and rad/s."""
+
+    @abstractmethod
+    def flange_wrench(self) -> np.ndarray:
+        """(6,) wrench the mock-up exerts on the flange: S axes, torque about the S origin."""
+
+    @abstractmethod
+    def contact_wrench_world(self) -> np.ndarray:
+        """(6,) total contact wrench on the mock-up: world axes, torque about its COM."""
+
+    @abstractmethod
+    def mockup_com_world(self) -> np.ndarray:
+        """(3,) mock-up centre of mass in world, m."""

@@ -1,0 +1,48 @@
+"""Quaternion and rotation helpers (w, x, y, z; Hamilton product; body-to-world)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def normalize(q: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(q))
+    if not np.isfinite(n) or n < 1e-12:
+        raise ValueError(f'quaternion {q} has no direction')
+    return q / n
+
+
+def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw])
+
+
+def to_matrix(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def exp(rotation_vector: np.ndarray) -> np.ndarray:
+    """Quaternion of a rotation by |r| about r/|r|."""
+    angle = float(np.linalg.norm(rotation_vector))
+    if angle < 1e-12:
+        return normalize(np.concatenate(([1.0], 0.5 * rotation_vector)))
+    axis = rotation_vector / angle
+    return np.concatenate(([np.cos(angle / 2)], np.sin(angle / 2) * axis))
+
+
+def integrate_body(q: np.ndarray, omega_body: np.ndarray, dt: float) -> np.ndarray:
+    """Attitude after rotating at constant body rate ω for dt: q ⊗ exp(ω·dt)."""
+    return normalize(multiply(q, exp(omega_body * dt)))
+
+
+def integrate_world(q: np.ndarray, omega_world: np.ndarray, dt: float) -> np.ndarray:
+    """Attitude after rotating at constant world-axes rate ω for dt: exp(ω·dt) ⊗ q."""
+    return normalize(multiply(exp(omega_world * dt), q))

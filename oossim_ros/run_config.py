@@ -1,0 +1,87 @@
+"""Compose a run's parameters: scenario file + command-line overrides, validated. Pure.
+
+Scenario files are standard ``ros__parameters`` YAML; the key ``/**`` applies to every
+node that has the parameter. The composed file lists every node's full effective set,
+so each node starts with exactly what the bag records.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .parameters import NODE_PARAMETERS, ParameterError, spec_of, validate_node
+
+WILDCARD = '/**'
+
+
+def load_scenario(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read a ros__parameters file into {node or '/**': {param: value}}."""
+    try:
+        doc = yaml.safe_load(Path(path).read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ParameterError(f'cannot read scenario file {path}: {exc}') from exc
+    out: dict[str, dict[str, Any]] = {}
+    for key, body in doc.items():
+        node = key.lstrip('/') if key != WILDCARD else WILDCARD
+        if not isinstance(body, dict) or 'ros__parameters' not in body:
+            raise ParameterError(f"{path}: '{key}' has no ros__parameters")
+        out[node] = dict(body['ros__parameters'] or {})
+    return out
+
+
+def parse_value(text: str) -> Any:
+    """A command-line value in YAML syntax (numbers, true/false, [lists], strings)."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def parse_set(item: str) -> tuple[str, str, Any]:
+    """'node.param=value' -> (node, param, value); unknown node or parameter raises."""
+    key, sep, text = item.partition('=')
+    node, dot, name = key.partition('.')
+    if not sep or not dot or not node or not name:
+        raise ParameterError(f"--set expects node.param=value, got '{item}'")
+    if node not in NODE_PARAMETERS:
+        raise ParameterError(f"--set {item}: unknown node '{node}'; "
+                             f"nodes: {', '.join(NODE_PARAMETERS)}")
+    try:
+        spec = spec_of(node, name)
+    except KeyError:
+        raise ParameterError(f"--set {item}: unknown parameter '{node}.{name}'") from None
+    value = parse_value(text)
+    if spec.type == 'string' and not isinstance(value, str):
+        value = text
+    if spec.type == 'double' and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    return node, name, value
+
+
+def compose(scenario: dict[str, dict[str, Any]],
+            overrides: list[tuple[str, str, Any]]) -> dict[str, dict[str, Any]]:
+    """Effective, validated parameters of every node: defaults < '/**' < node < overrides."""
+    for node in scenario:
+        if node != WILDCARD and node not in NODE_PARAMETERS:
+            raise ParameterError(f"scenario names unknown node '{node}'")
+    shared = scenario.get(WILDCARD, {})
+    for name in shared:
+        if not any(name in {s.name for s in specs} for specs in NODE_PARAMETERS.values()):
+            raise ParameterError(f"scenario '/**' sets unknown parameter '{name}'")
+    result = {}
+    for node, specs in NODE_PARAMETERS.items():
+        names = {s.name for s in specs}
+        values = {k: v for k, v in shared.items() if k in names}
+        values.update(scenario.get(node, {}))
+        values.update({p: v for n, p, v in overrides if n == node})
+        result[node] = validate_node(node, values)
+    return result
+
+
+def to_ros_parameters(params: dict[str, dict[str, Any]]) -> str:
+    """The composed parameters as a ros__parameters YAML document."""
+    doc = {node: {'ros__parameters': values} for node, values in params.items()}
+    return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)

@@ -1,0 +1,73 @@
+"""Compose and validate a run's parameters before anything starts (used by run_sim.sh).
+
+Writes the effective ros__parameters file of every node; on a bad value exits 2 with
+a message naming the parameter and its allowed range.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..parameters import NODE_PARAMETERS, ParameterError
+from ..run_config import compose, load_scenario, parse_set, to_ros_parameters
+
+
+def _everywhere(name: str, value) -> list[tuple[str, str, object]]:
+    return [(node, name, value) for node, specs in NODE_PARAMETERS.items()
+            if any(s.name == name for s in specs)]
+
+
+def overrides_from_args(a: argparse.Namespace) -> list[tuple[str, str, object]]:
+    out: list[tuple[str, str, object]] = []
+    if a.duration is not None:
+        out.append(('robot_plant', 'duration', a.duration))
+    if a.delay_ms is not None:
+        out.append(('delay_channel', 'delay_ms', a.delay_ms))
+    if a.pc is not None:
+        out.append(('tdpa', 'pc_mode', a.pc))
+    if a.timing is not None:
+        out.append(('robot_plant', 'timing', a.timing))
+    if a.rate is not None:
+        if a.rate <= 0:
+            raise ParameterError(f'--rate {a.rate}: must be > 0 Hz')
+        out += _everywhere('control_period', 1.0 / a.rate)
+    if a.seed is not None:
+        out += _everywhere('seed', a.seed)
+    out += [parse_set(item) for item in a.set]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='prepare_run')
+    ap.add_argument('--config-dir', required=True)
+    ap.add_argument('--scenario', default='contact')
+    ap.add_argument('--duration', type=float)
+    ap.add_argument('--delay-ms', type=float)
+    ap.add_argument('--pc')
+    ap.add_argument('--timing')
+    ap.add_argument('--rate', type=float)
+    ap.add_argument('--seed', type=int)
+    ap.add_argument('--set', action='append', default=[])
+    ap.add_argument('--bag-dir', required=True)
+    ap.add_argument('--output', required=True, help='ros__parameters file to write')
+    a = ap.parse_args(argv)
+    try:
+        scenario_file = Path(a.config_dir) / f'{a.scenario}.yaml'
+        if not scenario_file.is_file():
+            names = sorted(p.stem for p in Path(a.config_dir).glob('*.yaml'))
+            raise ParameterError(f"unknown scenario '{a.scenario}'; scenarios: {', '.join(names)}")
+        overrides = overrides_from_args(a)
+        overrides += [('recorder', 'bag_dir', a.bag_dir), ('recorder', 'scenario', a.scenario),
+                      ('recorder', 'run_parameters_file', a.output)]
+        params = compose(load_scenario(scenario_file), overrides)
+    except ParameterError as exc:
+        print(f'run_sim: error: {exc}', file=sys.stderr)
+        return 2
+    Path(a.output).write_text(to_ros_parameters(params))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

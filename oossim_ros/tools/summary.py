@@ -1,0 +1,62 @@
+"""Short summary of a recorded run, read back from its bag (used by run_sim.sh)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+WANTED = ('/clock', '/ft_sensor/wrench', '/satellite/energy', '/diagnostics')
+
+
+def mcap_file(bag: Path) -> Path:
+    if bag.is_file():
+        return bag
+    files = sorted(bag.glob('*.mcap'))
+    if not files:
+        raise FileNotFoundError(f'no .mcap file in {bag}')
+    return files[0]
+
+
+def summarize(bag: Path) -> dict:
+    steps = 0
+    peak_force = 0.0
+    energy = []
+    diag: dict[str, dict[str, str]] = {}
+    with open(mcap_file(bag), 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(topics=list(WANTED)):
+            if channel.topic == '/clock':
+                steps += 1
+            elif channel.topic == '/ft_sensor/wrench':
+                fo = msg.wrench.force
+                peak_force = max(peak_force, float(np.linalg.norm([fo.x, fo.y, fo.z])))
+            elif channel.topic == '/satellite/energy':
+                energy.append(msg.vector.x)
+            else:
+                for st in msg.status:
+                    diag[st.name] = {kv.key: kv.value for kv in st.values}
+    plant = diag.get('robot_plant', {})
+    return {'steps': max(steps - 1, 0), 'lockstep_retries': int(plant.get('lockstep_retries', 0)),
+            'lockstep_misses': int(plant.get('lockstep_misses', 0)),
+            'peak_contact_force': peak_force,
+            'kinetic_energy_start': energy[0] if energy else float('nan'),
+            'kinetic_energy_end': energy[-1] if energy else float('nan')}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    s = summarize(Path(argv[0]))
+    print(f"steps: {s['steps']}  lockstep retries: {s['lockstep_retries']}  "
+          f"misses: {s['lockstep_misses']}")
+    print(f"peak contact force: {s['peak_contact_force']:.2f} N")
+    print(f"satellite kinetic energy: start {s['kinetic_energy_start']:.6f} J, "
+          f"end {s['kinetic_energy_end']:.6f} J")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

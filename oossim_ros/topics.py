@@ -1,0 +1,43 @@
+"""The graph's topics: relative names, message types and QoS, in one place.
+
+Names are relative (no leading slash) so that a namespace moves the whole graph;
+only ``/clock`` is absolute, as ROS sim time requires.
+"""
+
+from dataclasses import dataclass
+
+FRAME_WORLD = 'world'          # inertial frame: linear and angular axes of twists and wrenches
+FRAME_SENSOR = 'ft_sensor'     # FT sensor frame on the flange (raw wrench)
+FRAME_SATELLITE = 'satellite'  # body frame of the simulated satellite
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    type: str          # ROS type name, pkg/msg/Type
+    latched: bool = False  # transient_local (late joiners get the last sample)
+
+
+FT_RAW = Topic('ft_sensor/raw', 'geometry_msgs/msg/WrenchStamped')
+FT_WRENCH = Topic('ft_sensor/wrench', 'geometry_msgs/msg/WrenchStamped')
+SAT_TWIST = Topic('satellite/twist', 'geometry_msgs/msg/TwistStamped')
+SAT_POSE = Topic('satellite/pose', 'geometry_msgs/msg/PoseStamped')
+SAT_ENERGY = Topic('satellite/energy', 'geometry_msgs/msg/Vector3Stamped')
+DELAY_TWIST = Topic('delay/twist', 'geometry_msgs/msg/TwistStamped')
+TDPA_TWIST = Topic('tdpa/twist', 'geometry_msgs/msg/TwistStamped')
+TDPA_ENERGY = Topic('tdpa/energy', 'geometry_msgs/msg/Vector3Stamped')
+TDPA_BETA = Topic('tdpa/beta', 'geometry_msgs/msg/TwistStamped')
+JOINT_STATES = Topic('robot/joint_states', 'sensor_msgs/msg/JointState')
+TCP_POSE = Topic('robot/tcp_pose', 'geometry_msgs/msg/PoseStamped')
+TCP_TWIST = Topic('robot/tcp_twist', 'geometry_msgs/msg/TwistStamped')
+CONTACT_WRENCH = Topic('robot/contact_wrench', 'geometry_msgs/msg/WrenchStamped')
+CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
+DIAGNOSTICS = Topic('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
+PARAMETERS = Topic('oossim/parameters', 'std_msgs/msg/String', latched=True)
+
+# Everything the recorder stores by default.
+ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_ENERGY, DELAY_TWIST, TDPA_TWIST,
+       TDPA_ENERGY, TDPA_BETA, JOINT_STATES, TCP_POSE, TCP_TWIST, CONTACT_WRENCH, CLOCK,
+       DIAGNOSTICS, PARAMETERS]
+# Published exactly once per simulation step (lockstep).
+PER_STEP = [t for t in ALL if t not in (DIAGNOSTICS, PARAMETERS)]

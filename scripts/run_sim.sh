@@ -1,0 +1,122 @@
+#!/usr/bin/env bash
+# Run one simulation of the OOS-SIM node graph and record it to a bag.
+#   scripts/run_sim.sh [--scenario NAME] [--duration S] [--delay-ms MS] [--pc MODE]
+#                      [--timing lockstep|realtime] [--rate HZ] [--seed N]
+#                      [--set node.param=value ...] [--out DIR]
+# Starts the six nodes as separate processes on a private ROS_DOMAIN_ID (via `ros2 run`
+# when a ros2 CLI is on PATH, else the same executables from lib/oossim_ros/), waits for
+# the simulated duration, stops them by PID and prints a summary; the last line of
+# stdout is the bag directory.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+# shellcheck source=venv.sh
+. "$here/venv.sh"
+set -euo pipefail
+
+usage() { sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; }
+scenario=contact out="" prep_args=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) scenario="$2"; shift 2 ;;
+    --out) out="$2"; shift 2 ;;
+    --duration|--delay-ms|--pc|--timing|--rate|--seed|--set)
+      [ $# -ge 2 ] || { echo "run_sim: error: $1 needs a value" >&2; exit 2; }
+      prep_args+=("$1" "$2"); shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) echo "run_sim: error: unknown option '$1'" >&2; usage >&2; exit 2 ;;
+  esac
+done
+if [ -z "$out" ]; then
+  out="$OOSSIM_ROOT/runs/$scenario-$(date -u +%Y%m%dT%H%M%SZ)"
+fi
+if [ -e "$out" ]; then echo "run_sim: error: --out $out already exists" >&2; exit 2; fi
+mkdir -p "$(dirname "$out")"
+out="$(cd "$(dirname "$out")" && pwd)/$(basename "$out")"
+
+work="$(mktemp -d "${TMPDIR:-/tmp}/oossim-run.XXXXXX")"
+params="$work/run_parameters.yaml"
+python -m oossim_ros.tools.prepare_run --config-dir "$OOSSIM_ROOT/config" \
+  --scenario "$scenario" --bag-dir "$out" --output "$params" "${prep_args[@]}" \
+  || { rm -rf "$work"; exit 2; }
+
+export ROS_DOMAIN_ID="${OOSSIM_DOMAIN_ID:-$(( (RANDOM % 200) + 20 ))}"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export RCUTILS_COLORIZED_OUTPUT=0
+mkdir -p "$work/logs"
+
+declare -A pid_of=()
+start_node() {  # start_node NAME: one node, its own process, log in $work/logs
+  local name="$1" cmd
+  if command -v ros2 >/dev/null 2>&1; then cmd=(ros2 run oossim_ros "$name")
+  else cmd=("$VIRTUAL_ENV/lib/oossim_ros/$name"); fi
+  "${cmd[@]}" --ros-args --params-file "$params" >"$work/logs/$name.log" 2>&1 &
+  pid_of[$name]=$!
+}
+
+# stop PIDS...: SIGINT, then SIGTERM after 5 s, SIGKILL after 10 s if still running
+stop_pids() {
+  local p t
+  for p in "$@"; do kill -INT "$p" 2>/dev/null || true; done
+  for t in $(seq 1 100); do
+    local alive=0
+    for p in "$@"; do kill -0 "$p" 2>/dev/null && alive=1; done
+    [ $alive = 0 ] && return 0
+    [ "$t" = 50 ] && for p in "$@"; do kill -TERM "$p" 2>/dev/null || true; done
+    sleep 0.1
+  done
+  for p in "$@"; do
+    if kill -0 "$p" 2>/dev/null; then echo "run_sim: pid $p hung; killing" >&2; kill -KILL "$p" 2>/dev/null || true; fi
+  done
+}
+
+nodes_first=(recorder ft_sensor satellite_dynamics delay_channel tdpa)
+cleanup() {
+  trap - INT TERM EXIT
+  local pids=()
+  for n in robot_plant tdpa delay_channel satellite_dynamics ft_sensor; do
+    [ -n "${pid_of[$n]:-}" ] && pids+=("${pid_of[$n]}")
+  done
+  [ ${#pids[@]} -gt 0 ] && stop_pids "${pids[@]}"
+  [ -n "${pid_of[recorder]:-}" ] && stop_pids "${pid_of[recorder]}"
+}
+on_signal() { echo "run_sim: interrupted; stopping the graph" >&2; cleanup; finish 130; }
+
+status=0
+finish() {  # collect exit codes and logs, print the summary and the bag directory
+  local code="${1:-0}" n rc
+  for n in "${nodes_first[@]}" robot_plant; do
+    [ -n "${pid_of[$n]:-}" ] || continue
+    rc=0; wait "${pid_of[$n]}" 2>/dev/null || rc=$?
+    # 130/143: stopped by our own SIGINT/SIGTERM is a clean stop only with exit code 0
+    if [ "$rc" != 0 ]; then echo "run_sim: node $n exited with status $rc (log: $out/logs/$n.log)" >&2; code=1; fi
+  done
+  if [ -d "$out" ]; then
+    mkdir -p "$out/logs" && cp "$work"/logs/*.log "$out/logs/" 2>/dev/null || true
+    python -m oossim_ros.tools.summary "$out" || code=1
+  else
+    echo "run_sim: error: no bag was written" >&2; code=1
+  fi
+  for n in "${nodes_first[@]}" robot_plant; do
+    [ -f "$work/logs/$n.log" ] && grep -h -E "error|Traceback" "$work/logs/$n.log" >&2 || true
+  done
+  rm -rf "$work"
+  echo "$out"
+  exit "$code"
+}
+trap on_signal INT TERM
+
+for n in "${nodes_first[@]}"; do start_node "$n"; done
+start_node robot_plant
+# The plant exits by itself after the simulated duration (or with an error).
+plant_rc=0
+while kill -0 "${pid_of[robot_plant]}" 2>/dev/null; do
+  for n in "${nodes_first[@]}"; do
+    if ! kill -0 "${pid_of[$n]}" 2>/dev/null; then
+      echo "run_sim: node $n died during the run" >&2; status=1; break 2
+    fi
+  done
+  sleep 0.2
+done
+sleep 0.3   # let the last messages reach the recorder
+cleanup
+finish "$status"

@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'oossim_ros'
+NODES = ['ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa', 'robot_plant', 'recorder']
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+    ],
+    package_data={PACKAGE: ['models/*.xml']},
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='oossim_ros developers',
+    description='Simulator of the DLR OOS-SIM on-orbit-servicing facility as a ROS 2 node graph.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [f'{n} = {PACKAGE}.nodes.{n}:main' for n in NODES],
+    },
+)

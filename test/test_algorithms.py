@@ -1,0 +1,189 @@
+"""Unit tests of the pure modules: rigid body, delay, passivity, FT compensation, sync."""
+
+import numpy as np
+import pytest
+
+from oossim_ros import rotation
+from oossim_ros.delay_line import DelayLine, delay_samples
+from oossim_ros.ft_compensation import FtCompensation
+from oossim_ros.passivity import PassivityController
+from oossim_ros.rigid_body import RigidBody
+from oossim_ros.stamp_sync import StampSync
+
+T = 1e-3
+
+
+def body(inertia=(6.0, 6.0, 6.0), twist=(0,) * 6, mass=100.0):
+    return RigidBody(mass, np.diag(inertia), [0, 0, 1.2], [1, 0, 0, 0], twist)
+
+
+def test_constant_force_momentum_equals_impulse_exactly():
+    b = body()
+    f = np.array([20.0, -5.0, 3.0, 0, 0, 0])
+    for _ in range(100):
+        b.step_euler(f, T)
+    np.testing.assert_allclose(b.state.momentum, f[:3] * 100 * T, rtol=1e-12)
+
+
+def test_euler_energy_identity_and_gain():
+    """H(k+1) = H(k) + T·v(k)ᵀf + ½T²fᵀf/m: the last term is the non-physical gain."""
+    b = body(twist=(0.05, 0, 0, 0, 0, 0))
+    f = np.array([-30.0, 10.0, 0, 0, 0, 0])
+    for _ in range(50):
+        h0, v0 = b.kinetic_energy(), b.velocity.copy()
+        b.step_euler(f, T)
+        expected = h0 + T * v0 @ f[:3] + 0.5 * T ** 2 * f[:3] @ f[:3] / 100.0
+        assert b.kinetic_energy() == pytest.approx(expected, rel=1e-12, abs=1e-15)
+
+
+def test_position_follows_commanded_velocity():
+    b = body(twist=(0.05, 0, 0, 0, 0, 0))
+    for _ in range(1000):
+        b.step_euler(np.zeros(6), T)
+    np.testing.assert_allclose(b.state.position, [0.05, 0, 1.2], atol=1e-12)
+
+
+def test_constant_spin_attitude():
+    b = body(twist=(0, 0, 0, 0, 0, 0.2))
+    for _ in range(1000):
+        b.step_euler(np.zeros(6), T)
+    q = b.state.orientation
+    assert 2 * np.arctan2(q[3], q[0]) == pytest.approx(0.2, abs=1e-9)
+    assert b.kinetic_energy() == pytest.approx(0.5 * 6.0 * 0.04, rel=1e-12)
+
+
+def test_euler_tumbler_gains_energy():
+    """Torque-free asymmetric body near the intermediate axis: explicit Euler creates
+    energy (the gyroscopic term), which the passive integrator must later remove."""
+    b = RigidBody(1.0, np.diag([1.0, 2.0, 3.0]), [0, 0, 0], [1, 0, 0, 0],
+                  [0, 0, 0, 0.01, 1.0, 0.01])
+    h0 = b.kinetic_energy()
+    for _ in range(6000):
+        b.step_euler(np.zeros(6), 0.01)
+    assert b.kinetic_energy() > h0 * 1.001
+
+
+@pytest.mark.parametrize('inertia', [np.diag([1.0, -1.0, 1.0]), np.array(
+    [[1.0, 2.0, 0], [0, 1.0, 0], [0, 0, 1.0]])])
+def test_invalid_inertia_rejected(inertia):
+    with pytest.raises(ValueError, match='inertia'):
+        RigidBody(1.0, inertia, [0, 0, 0], [1, 0, 0, 0], [0] * 6)
+
+
+def test_delay_line_outputs_input_mu_steps_earlier():
+    assert delay_samples(0.020, 0.001) == 20 and delay_samples(0.0104, 0.004) == 3
+    line = DelayLine(3, fill='zero')
+    out = [line.push(np.array([k]))[0] for k in range(1, 8)]
+    assert out == [0, 0, 0, 1, 2, 3, 4]
+    line = DelayLine(2, fill='first')
+    assert [line.push(np.array([k]))[0] for k in (5, 6, 7, 8)] == [5, 5, 5, 6]
+    line = DelayLine(0)
+    assert line.push(np.array([9.0]))[0] == 9.0
+
+
+def test_passivity_zero_delay_is_transparent():
+    pc = PassivityController(T, 'standard')
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        f, v = rng.normal(size=6), rng.normal(size=6)
+        out = pc.step(f, v, v)
+        np.testing.assert_array_equal(out.command, v)
+        assert out.observed == 0 and out.dissipated == 0
+
+
+def test_standard_pc_dissipates_exactly_the_active_energy():
+    pc = PassivityController(T, 'standard', beta_max=1e6)
+    f = np.array([10.0, 0, 0, 0, 0, 0])
+    v1 = np.array([0.1, 0, 0, 0, 0, 0])
+    out = pc.step(f, v1, np.zeros(6))   # W = T·F·(0 − 0.1) = −1e-3 J
+    assert out.observed == pytest.approx(-1e-3)
+    assert out.dissipated == pytest.approx(1e-3)
+    assert out.passivity == pytest.approx(0.0, abs=1e-15)
+    assert out.beta[0] == pytest.approx(1e-3 / (T * 100))
+    np.testing.assert_allclose(out.command, out.beta[0] * f)
+    # energy already stored: a later passive sample needs no damping
+    out = pc.step(f, np.zeros(6), v1)
+    assert out.beta[0] == 0 and out.passivity == pytest.approx(1e-3)
+
+
+def test_pc_saturation_is_counted():
+    pc = PassivityController(T, 'standard', beta_max=1e-6)
+    out = pc.step(np.array([1.0, 0, 0, 0, 0, 0]), np.array([1.0, 0, 0, 0, 0, 0]), np.zeros(6))
+    assert out.saturated and pc.saturations == 1 and out.passivity < 0
+
+
+def delayed_contact(pc_mode: str, delay_ms: float, k_wall=2e4, duration=3.0):
+    """1-D satellite (100 kg, 0.05 m/s) rendered by an ideal plant through a delay,
+    bouncing on a spring wall. Returns (speeds after each contact, min W + E_d)."""
+    m, T_ = 100.0, 1e-3
+    sat = RigidBody(m, np.eye(3), [0, 0, 0], [1, 0, 0, 0], [0.05, 0, 0, 0, 0, 0])
+    line = DelayLine(delay_samples(delay_ms * 1e-3, T_))
+    pc = PassivityController(T_, pc_mode, beta_max=10.0)
+    x, wall = 0.0, 0.01
+    in_contact, speeds, min_pass = False, [], np.inf
+    for _ in range(int(duration / T_)):
+        f = np.zeros(6)
+        f[0] = -k_wall * (x - wall) if x > wall else 0.0
+        if in_contact and f[0] == 0.0:
+            speeds.append(abs(sat.velocity[0]))
+        in_contact = f[0] != 0.0
+        sat.step_euler(f, T_)
+        v1 = sat.twist_world()
+        out = pc.step(f, v1, line.push(v1))
+        min_pass = min(min_pass, out.passivity)
+        x += T_ * out.command[0]
+    return speeds, min_pass
+
+
+def test_delayed_contact_gains_energy_without_pc_and_not_with_it():
+    speeds_off, pass_off = delayed_contact('off', 20.0)
+    speeds_std, pass_std = delayed_contact('standard', 20.0)
+    assert speeds_off and speeds_off[0] > 0.05 * 1.05, speeds_off   # energy created
+    assert pass_off < 0
+    # what remains (~1e-5 relative) is explicit Euler's own gain, not the delay's
+    assert speeds_std and all(s <= 0.05 * (1 + 1e-4) for s in speeds_std), speeds_std
+    assert pass_std >= -1e-12
+
+
+def test_ft_compensation_removes_static_payload():
+    m, r = 100.0, np.array([0.0, 0.0, -0.3])
+    g = np.array([0, 0, -9.81])
+    R = rotation.to_matrix(rotation.exp(np.array([0.3, -0.2, 0.5])))
+    f_s = R.T @ (m * g)                 # the mock-up's weight pulling on the sensor
+    tau_s = np.cross(r, f_s)
+    comp = FtCompensation(m, r, g)
+    np.testing.assert_allclose(comp.contact_wrench(np.concatenate((f_s, tau_s)), R),
+                               np.zeros(6), atol=1e-9)
+    # a contact force of 50 N along x applied at the COM appears as is
+    extra = R.T @ np.array([50.0, 0, 0])
+    w = comp.contact_wrench(np.concatenate((f_s + extra, tau_s + np.cross(r, extra))), R)
+    np.testing.assert_allclose(w, [50, 0, 0, 0, 0, 0], atol=1e-9)
+
+
+def test_ft_noise_is_seeded():
+    a = FtCompensation(1, [0, 0, 0], [0, 0, 0], 0.5, 0.05, seed=7)
+    b = FtCompensation(1, [0, 0, 0], [0, 0, 0], 0.5, 0.05, seed=7)
+    samples = [a.contact_wrench(np.zeros(6), np.eye(3)) for _ in range(2000)]
+    np.testing.assert_array_equal(samples[-1], [b.contact_wrench(np.zeros(6), np.eye(3))
+                                                for _ in range(2000)][-1])
+    assert np.std(np.array(samples)[:, 0]) == pytest.approx(0.5, rel=0.1)
+
+
+def test_stamp_sync_matches_exact_stamps_and_flags_repeats():
+    s = StampSync(('a', 'b'))
+    assert s.add('a', 1, 'a1') == []
+    assert s.add('a', 2, 'a2') == []
+    assert s.add('b', 2, 'b2') == [(2, {'a': 'a2', 'b': 'b2'})]
+    assert s.stale == 1                 # step 1 can never complete now
+    assert s.add('b', 2, 'b2') == [(2, {})]
+    assert s.duplicates == 1
+    assert s.add('a', 1, 'late') == [] and s.stale == 2
+
+
+def test_rotation_helpers():
+    q = rotation.exp(np.array([0, 0, np.pi / 2]))
+    np.testing.assert_allclose(rotation.to_matrix(q) @ [1, 0, 0], [0, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(rotation.multiply(q, q), rotation.exp(np.array([0, 0, np.pi])),
+                               atol=1e-12)
+    with pytest.raises(ValueError):
+        rotation.normalize(np.zeros(4))
