@@ -26,6 +26,7 @@ robot_plant:
   ros__parameters:
     timing: lockstep
     duration: 1.0
+    initial_twist: [0.05, 0.0, 0.0, 0.0, 0.0, 0.0]
     mockup_mass: 100.0
     mockup_inertia: [6.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 6.0]
     mockup_com: [0.0, 0.0, -0.3]

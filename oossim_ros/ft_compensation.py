@@ -1,11 +1,16 @@
-"""FT sensor emulation: payload compensation and noise. Pure.
+"""FT sensor emulation: payload compensation (weight and inertia) and noise. Pure.
 
-The sensor reports the wrench the mock-up exerts on the flange, (f_s, τ_s), in the
-sensor frame, torque about the sensor origin. With the known payload (mass m, COM r in
-the sensor frame) at rest, the mock-up's balance gives the contact wrench on it:
-    f_c = R·f_s − m·g_w                      (g_w: gravity, world, e.g. (0, 0, −9.81))
-    τ_c = R·(τ_s − r × f_s)                  (about the COM)
-where R is the sensor's attitude (sensor -> world). Output is in world axes.
+The sensor reports the wrench the mock-up exerts on the flange, (f_s, τ_s), sensor
+frame, torque about the sensor origin S. Newton–Euler for the mock-up (mass m, COM
+offset r = C − S, inertia I, all known) under the flange's pull, gravity and the
+contact wrench (f_c, τ_c about C), in world axes (R: sensor -> world, r_w = R·r):
+    m·a_C = −R·f_s + m·g + f_c
+    I_w·α + ω × I_w·ω = −R·τ_s + r_w × R·f_s + τ_c
+so the contact wrench is
+    f_c = R·f_s − m·g + m·a_C
+    τ_c = R·(τ_s − r × f_s) + I_w·α + ω × I_w·ω
+with a_C = a_S + α × r_w + ω × (ω × r_w). The accelerations come from the backward
+difference of the sensor frame's measured twist (a_S, α) = (t(k) − t(k−1))/T.
 """
 
 from __future__ import annotations
@@ -14,17 +19,37 @@ import numpy as np
 
 
 class FtCompensation:
-    def __init__(self, payload_mass: float, payload_com, gravity, noise_force_std: float = 0.0,
+    def __init__(self, payload_mass: float, payload_com, payload_inertia, gravity,
+                 period: float, inertial: bool = True, noise_force_std: float = 0.0,
                  noise_torque_std: float = 0.0, seed: int = 0):
         self.mass = float(payload_mass)
         self.com = np.asarray(payload_com, float)
+        self.inertia = np.asarray(payload_inertia, float).reshape(3, 3)
         self.gravity = np.asarray(gravity, float)
+        self.period = period
+        self.inertial = inertial
         self.noise_std = np.array([noise_force_std] * 3 + [noise_torque_std] * 3)
         self._rng = np.random.default_rng(seed)
+        self._last_twist: np.ndarray | None = None
 
-    def contact_wrench(self, raw_sensor: np.ndarray, sensor_rotation: np.ndarray) -> np.ndarray:
-        """Contact wrench on the mock-up (world axes, torque about its COM), plus noise."""
+    def contact_wrench(self, raw_sensor: np.ndarray, sensor_rotation: np.ndarray,
+                       sensor_twist: np.ndarray | None = None) -> np.ndarray:
+        """Contact wrench on the mock-up (world axes, torque about its COM), plus noise.
+
+        ``sensor_twist``: [v_S; ω] of the sensor frame (world), one per sample.
+        """
+        R = sensor_rotation
         f_s, tau_s = raw_sensor[:3], raw_sensor[3:]
-        f_c = sensor_rotation @ f_s - self.mass * self.gravity
-        tau_c = sensor_rotation @ (tau_s - np.cross(self.com, f_s))
+        f_c = R @ f_s - self.mass * self.gravity
+        tau_c = R @ (tau_s - np.cross(self.com, f_s))
+        if self.inertial and sensor_twist is not None:
+            last = sensor_twist if self._last_twist is None else self._last_twist
+            acc = (sensor_twist - last) / self.period
+            self._last_twist = np.array(sensor_twist, float)
+            w, a_s, alpha = sensor_twist[3:], acc[:3], acc[3:]
+            r_w = R @ self.com
+            a_c = a_s + np.cross(alpha, r_w) + np.cross(w, np.cross(w, r_w))
+            inertia_w = R @ self.inertia @ R.T
+            f_c = f_c + self.mass * a_c
+            tau_c = tau_c + inertia_w @ alpha + np.cross(w, inertia_w @ w)
         return np.concatenate((f_c, tau_c)) + self.noise_std * self._rng.standard_normal(6)

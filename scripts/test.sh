@@ -4,7 +4,7 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 # shellcheck source=venv.sh
-. "$here/venv.sh"
+. "$here/venv.sh" || exit 1
 set -euo pipefail
 cd "$OOSSIM_ROOT"
 exec python -m pytest -q -p no:cacheprovider "${@:-test}"

@@ -2,33 +2,35 @@
 # Sourced by run_sim.sh / test.sh: creates (first use) and activates the project's
 # virtual environment with pinned dependencies, installs the package into it and makes
 # the venv an ament prefix (share/ament_index marker, lib/oossim_ros/<executable>).
-set -euo pipefail
+# Returns non-zero if any step fails (callers stop there).
 OOSSIM_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-VENV="${OOSSIM_VENV:-$OOSSIM_ROOT/.venv}"
-PY="${OOSSIM_PYTHON:-python3}"
-req_hash="$(cat "$OOSSIM_ROOT/requirements.txt" "$OOSSIM_ROOT/constraints.txt" | sha256sum | cut -c1-16)"
-if [ ! -f "$VENV/.deps-$req_hash" ]; then
-  echo "[venv] setting up $VENV (first use or dependencies changed)" >&2
-  "$PY" -m venv "$VENV"
-  "$VENV/bin/python" -m pip install -q --disable-pip-version-check \
-      -r "$OOSSIM_ROOT/requirements.txt" -c "$OOSSIM_ROOT/constraints.txt" >&2
-  rm -f "$VENV"/.deps-*
-  touch "$VENV/.deps-$req_hash"
-fi
-# shellcheck disable=SC1091
-. "$VENV/bin/activate"
-src_hash="$(cd "$OOSSIM_ROOT" && cat setup.py setup.cfg package.xml $(find oossim_ros config resource -type f -not -name '*.pyc' | sort) | sha256sum | cut -c1-16)"
-if [ ! -f "$VENV/.pkg-$src_hash" ]; then
-  echo "[venv] installing oossim_ros into $VENV" >&2
-  (cd "$OOSSIM_ROOT" && python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation . >&2)
-  rm -rf "$OOSSIM_ROOT/build" "$OOSSIM_ROOT"/*.egg-info
-  mkdir -p "$VENV/lib/oossim_ros"
-  for exe in ft_sensor satellite_dynamics delay_channel tdpa robot_plant recorder; do
-    ln -sf "$VENV/bin/$exe" "$VENV/lib/oossim_ros/$exe"
-  done
-  rm -f "$VENV"/.pkg-*
-  touch "$VENV/.pkg-$src_hash"
-fi
-export AMENT_PREFIX_PATH="$VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 export OOSSIM_ROOT
-set +euo pipefail
+_oossim_venv_setup() {
+  local venv="${OOSSIM_VENV:-$OOSSIM_ROOT/.venv}" py="${OOSSIM_PYTHON:-python3}" h exe
+  h="$(cat "$OOSSIM_ROOT/requirements.txt" "$OOSSIM_ROOT/constraints.txt" | sha256sum | cut -c1-16)"
+  if [ ! -f "$venv/.deps-$h" ]; then
+    echo "[venv] setting up $venv (first use or dependencies changed)" >&2
+    "$py" -m venv "$venv" || return 1
+    "$venv/bin/python" -m pip install -q --disable-pip-version-check \
+      -r "$OOSSIM_ROOT/requirements.txt" -c "$OOSSIM_ROOT/constraints.txt" >&2 || return 1
+    rm -f "$venv"/.deps-* "$venv"/.pkg-* && touch "$venv/.deps-$h" || return 1
+  fi
+  # shellcheck disable=SC1091
+  . "$venv/bin/activate" || return 1
+  h="$(cd "$OOSSIM_ROOT" && cat setup.py setup.cfg package.xml \
+       $(find oossim_ros config resource -type f -not -name '*.pyc' | sort) | sha256sum | cut -c1-16)"
+  if [ ! -f "$venv/.pkg-$h" ]; then
+    echo "[venv] installing oossim_ros into $venv" >&2
+    (cd "$OOSSIM_ROOT" && python -m pip install -q --disable-pip-version-check --no-deps \
+        --no-build-isolation . >&2) || return 1
+    rm -rf "$OOSSIM_ROOT/build" "$OOSSIM_ROOT"/*.egg-info
+    mkdir -p "$venv/lib/oossim_ros" || return 1
+    for exe in ft_sensor satellite_dynamics delay_channel tdpa robot_plant recorder; do
+      [ -x "$venv/bin/$exe" ] || { echo "[venv] $exe was not installed" >&2; return 1; }
+      ln -sf "$venv/bin/$exe" "$venv/lib/oossim_ros/$exe" || return 1
+    done
+    rm -f "$venv"/.pkg-* && touch "$venv/.pkg-$h" || return 1
+  fi
+  export AMENT_PREFIX_PATH="$venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+}
+_oossim_venv_setup || { echo "[venv] setup failed" >&2; return 1 2>/dev/null || exit 1; }

@@ -1,6 +1,8 @@
-"""ft_sensor: raw flange wrench -> contact wrench on the mock-up (payload removed, noise)."""
+"""ft_sensor: raw flange wrench -> contact wrench on the mock-up (payload weight and
+inertia removed, seeded noise added)."""
 
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+import numpy as np
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 
 from .. import rotation, topics
 from ..ft_compensation import FtCompensation
@@ -13,16 +15,20 @@ class FtSensorNode(StepNode):
     def __init__(self):
         super().__init__('ft_sensor')
         p = self.p
-        self.model = FtCompensation(p['payload_mass'], p['payload_com'], p['gravity'],
+        self.model = FtCompensation(p['payload_mass'], p['payload_com'],
+                                    np.reshape(p['payload_inertia'], (3, 3)), p['gravity'],
+                                    p['control_period'], p['compensate_inertia'],
                                     p['noise_force_std'], p['noise_torque_std'], p['seed'])
         self.pub = self.output(topics.FT_WRENCH, WrenchStamped)
         self.add_input(topics.TCP_POSE, PoseStamped, topics.FRAME_WORLD,
                        lambda m: messages.pose_vecs(m)[1])
+        self.add_input(topics.TCP_TWIST, TwistStamped, topics.FRAME_WORLD, messages.twist_vec)
         self.add_input(topics.FT_RAW, WrenchStamped, topics.FRAME_SENSOR, messages.wrench_vec)
 
     def compute(self, stamp, values):
         R = rotation.to_matrix(rotation.normalize(values[topics.TCP_POSE.name]))
-        wrench = self.model.contact_wrench(values[topics.FT_RAW.name], R)
+        wrench = self.model.contact_wrench(values[topics.FT_RAW.name], R,
+                                           values[topics.TCP_TWIST.name])
         return [(self.pub, messages.wrench_msg(wrench, stamp, topics.FRAME_WORLD))]
 
 

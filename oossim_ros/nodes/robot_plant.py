@@ -39,6 +39,7 @@ class RobotPlantNode(OossimNode):
         kw = {k: p[k] for k in PLANT_KEYS}
         kw['mockup_inertia'] = np.reshape(p['mockup_inertia'], (3, 3)).tolist()
         self.plant = CarrierPlant(**kw)
+        self.plant.set_velocity(self._point_twist(np.asarray(p['initial_twist'])))
         self.period_ns = int(round(p['control_period'] * 1e9))
         self.total_steps = int(round(p['duration'] / p['control_period'])) or None
         self.k = 0
@@ -130,14 +131,18 @@ class RobotPlantNode(OossimNode):
             pub.publish(msg)
         self._sent_wall = time.monotonic()
 
+    def _point_twist(self, twist_com: np.ndarray) -> np.ndarray:
+        """COM twist of the mock-up -> twist of the sensor origin the plant servoes."""
+        _, quat = self.plant.tcp_pose()
+        return com_to_point_twist(twist_com,
+                                  rotation.to_matrix(quat) @ np.asarray(self.p['mockup_com']))
+
     def _advance(self, cmd_com: np.ndarray):
         """Apply the command (COM twist, world) for one period and publish step k+1."""
-        _, quat = self.plant.tcp_pose()
-        r_world = rotation.to_matrix(quat) @ np.asarray(self.p['mockup_com'])
-        cmd = com_to_point_twist(cmd_com, r_world)
-        if self.k == 0 and self.p['match_initial_command']:
-            self.plant.set_velocity(cmd)
-        self.plant.step(cmd)
+        t = self.k * self.p['control_period']
+        pushing = self.p['push_start'] <= t < self.p['push_start'] + self.p['push_duration']
+        self.plant.set_external_wrench(self.p['push_wrench'] if pushing else np.zeros(6))
+        self.plant.step(self._point_twist(cmd_com))
         self.held = cmd_com
         self.k += 1
         self._retries = 0

@@ -21,7 +21,6 @@ class StepNode(OossimNode):
         self._inputs: list[str] = []
         self._sync: StampSync | None = None
         self._cached: list[tuple[Any, Any]] = []
-        self._publishers: dict[str, Any] = {}
 
     def add_input(self, topic: topics.Topic, msg_type, frame: str,
                   convert: Callable[[Any], Any]) -> None:
@@ -51,9 +50,7 @@ class StepNode(OossimNode):
         self.create_subscription(msg_type, topic.name, on_message, qos_for(topic))
 
     def output(self, topic: topics.Topic, msg_type):
-        pub = self.create_publisher(msg_type, topic.name, qos_for(topic))
-        self._publishers[topic.name] = pub
-        return pub
+        return self.create_publisher(msg_type, topic.name, qos_for(topic))
 
     @staticmethod
     def _send(outputs) -> None:

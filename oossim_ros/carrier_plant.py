@@ -1,0 +1,464 @@
+"""MuJoCo carrier plant: a position-servoed 6-DoF mechanism carrying the mock-up.
+
+Pure module (numpy + mujoco, no ROS). The MJCF is generated from the parameters.
+
+Model (world z up, gravity (0, 0, -9.81))
+  world ─ slide x ─ slide y ─ slide z ─ hinge yaw(z) ─ hinge pitch(y) ─ hinge roll(x)
+  = flange ─(weld, fixed rotation R0 = initial_orientation)─ mock-up body.
+  All joints sit at the FT sensor origin S, so the slides are S's world position
+  and the flange attitude is R = Rz(yaw)·Ry(pitch)·Rx(roll); the sensor frame is
+  R·R0. Hinges are zero at the start, so the ZYX singularity (pitch = ±90°) is
+  90° away from the initial attitude whatever it is (the pitch setpoint is held
+  within ±85°, else RuntimeError). Carrier links: 1 kg, 0.01 kg·m², no geometry.
+Mock-up: body frame = sensor frame S; a ``force`` and a ``torque`` sensor on a
+  site at S. The box (edges ``mockup_size``) hangs below the flange: its top face
+  centre is S, i.e. box centre at (0, 0, -size_z/2) in S. Mass, COM (in S) and
+  inertia (about the COM, S axes) are set exactly with ``<inertial>``; the COM
+  is independent of the box geometry (default: the box centre).
+Contact: a fixed infinite plane, face x = ``contact_position`` (normal -x); only
+  the mock-up box collides with it (contype/conaffinity); frictionless (condim 1:
+  a friction row this soft would only be a weak viscous drag).
+  MuJoCo's direct ``solref = (-k_s, -b_s)`` is mass-normalised: with a constant
+  impedance d (solimp dmin = dmax = d) an active contact row obeys exactly
+  f = (k_s·p + b_s·ṗ)/((1-d)·Â) + d/((1-d)·Â)·p̈  (p: penetration, Â: the
+  row's diagonal inverse inertia, ``efc_diagA`` = mock-up ``body_invweight0``).
+  So k_s = (K/4)(1-d)Â and b_s = (B/4)(1-d)Â give each of the 4 corner
+  contacts of a face-on box K/4 [N/m] and B/4 [N·s/m]: face-on total K, B
+  (an edge contact has K/2, a vertex K/4). d = 1e-3 keeps the spurious added
+  mass 4·d/((1-d)·Â) at 0.4 kg for the default mock-up.
+Servo, per physics substep h = T/substeps: the setpoint pose integrates the
+  held command twist (p = p_k + v·t, R = exp([ω]·t)·R_k, t from the period
+  start), q_d by analytic inverse kinematics, q̇_d = J(q_d)⁻¹·cmd, and
+  tau = Kp (q_d - q) + Kd (q̇_d - q̇) + qfrc_bias,
+  realised as one MuJoCo ``general`` actuator per joint (force
+  Kp·(ctrl - q) - Kd·q̇ with ctrl = q_d + Kd/Kp·q̇_d) plus ``qfrc_applied`` =
+  qfrc_bias (gravity and Coriolis compensation). Integrator implicitfast: the
+  servo damping enters the velocity update implicitly, so heavily damped light
+  axes stay stable; the constructor checks the discretised servo is stable
+  with doubled gains. Default gains with the default mock-up: x–pitch and
+  y–roll coupled modes 22 Hz ζ 0.91, z 27 Hz ζ 1.13, yaw overdamped, slowest
+  decay 78 1/s; a constant twist is tracked exactly (no lag).
+Outputs are the current state: each step ends with a forward pass in which the
+  servo tracks the setpoint of now with the command held (as a sampled sensor).
+Sign: MuJoCo's force/torque sensors report the wrench the parent (flange)
+  exerts on the child (mock-up) in the site frame; ``flange_wrench`` is its
+  negative (the mock-up on the flange: hanging at rest f_world = m·g, torque
+  r_com × m·g). ``mj_contactForce`` gives the force of geom1 on geom2.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from .plant import Payload, Plant
+
+JOINT_NAMES = ['carrier_x', 'carrier_y', 'carrier_z',
+               'carrier_yaw', 'carrier_pitch', 'carrier_roll']
+GRAVITY = np.array([0.0, 0.0, -9.81])
+LINK_MASS = 1.0                # kg, each carrier link
+LINK_INERTIA = 0.01            # kg·m², each carrier link (diagonal)
+CONTACT_IMPEDANCE = 1e-3       # constant solimp d of the wall contact
+FACE_CONTACTS = 4              # corner contacts of a face-on box against the plane
+PITCH_LIMIT = math.radians(85.0)
+
+DEFAULTS: dict[str, Any] = dict(
+    control_period=0.001,          # s
+    substeps=2,                    # physics steps per control period
+    mockup_mass=100.0,             # kg
+    mockup_size=(0.6, 0.6, 0.6),   # m, box edges (a scalar means a cube)
+    mockup_com=(0.0, 0.0, -0.3),   # m, in S (box centre)
+    mockup_inertia=None,           # kg·m² about COM; None: uniform box
+    contact_enabled=True,
+    contact_position=0.315,        # m, world x of the wall face (gap 0.015 m)
+    contact_stiffness=2e4,         # N/m
+    contact_damping=50.0,          # N·s/m
+    servo_kp_lin=3e6,              # N/m
+    servo_kd_lin=4e4,              # N·s/m
+    servo_kp_rot=6e5,              # N·m/rad
+    servo_kd_rot=8e3,              # N·m·s/rad
+    initial_position=(0.0, 0.0, 1.5),        # m, S origin in world
+    initial_orientation=(1.0, 0.0, 0.0, 0.0),  # S attitude, w, x, y, z
+)
+
+_MJCF = """<mujoco model="oossim_carrier">
+  <option timestep="{h!r}" integrator="implicitfast" gravity="{g}"/>
+  <default><geom contype="0" conaffinity="0" condim="1"/></default>
+  <worldbody>
+    <geom name="wall" type="plane" size="0 0 1" pos="{wall_x!r} 0 0" zaxis="-1 0 0"
+          conaffinity="{wall_on}" solimp="{imp!r} {imp!r} 0.001 0.5 2"/>
+    <body name="link_x">
+      <joint name="carrier_x" type="slide" axis="1 0 0"/>{link}
+      <body name="link_y">
+        <joint name="carrier_y" type="slide" axis="0 1 0"/>{link}
+        <body name="link_z">
+          <joint name="carrier_z" type="slide" axis="0 0 1"/>{link}
+          <body name="link_yaw">
+            <joint name="carrier_yaw" type="hinge" axis="0 0 1"/>{link}
+            <body name="link_pitch">
+              <joint name="carrier_pitch" type="hinge" axis="0 1 0"/>{link}
+              <body name="flange">
+                <joint name="carrier_roll" type="hinge" axis="1 0 0"/>{link}
+                <body name="mockup" quat="{quat}">
+                  <inertial pos="{com}" mass="{mass!r}" fullinertia="{inertia}"/>
+                  <geom name="mockup_box" type="box" size="{half}" pos="0 0 {box_z!r}"
+                        contype="1" solimp="{imp!r} {imp!r} 0.001 0.5 2"/>
+                  <site name="ft_sensor"/>
+                </body>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>{actuators}
+  </actuator>
+  <sensor>
+    <force name="ft_force" site="ft_sensor"/>
+    <torque name="ft_torque" site="ft_sensor"/>
+  </sensor>
+</mujoco>
+"""
+
+
+def _fmt(v: Sequence[float]) -> str:
+    return ' '.join(repr(float(x)) for x in v)
+
+
+def _number(name: str, value: Any, lo: float, hi: float, *, open_lo: bool = False) -> float:
+    ok = isinstance(value, (int, float, np.number)) and not isinstance(value, bool)
+    v = float(value) if ok else math.nan
+    if not (math.isfinite(v) and (v > lo if open_lo else v >= lo) and v <= hi):
+        rng = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
+        raise ValueError(f'parameter {name}={value!r} is out of range; allowed: {rng}')
+    return v
+
+
+def _vector(name: str, value: Any, n: int, bound: float) -> np.ndarray:
+    try:
+        v = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        v = np.full(1, math.nan)
+    if v.size != n or not np.all(np.isfinite(v)) or np.any(np.abs(v) > bound):
+        raise ValueError(f'parameter {name}={value!r} must be {n} finite numbers '
+                         f'in [{-bound:g}, {bound:g}]')
+    return v
+
+
+def _quat_to_mat(q: np.ndarray) -> np.ndarray:
+    m = np.empty(9)
+    mujoco.mju_quat2Mat(m, q)
+    return m.reshape(3, 3)
+
+
+def _mat_to_quat(r: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(r, dtype=float).reshape(9))
+    return q
+
+
+def _quat_exp(rv: np.ndarray) -> np.ndarray:
+    """Unit quaternion of the rotation vector rv (rad)."""
+    a = float(np.linalg.norm(rv))
+    if a < 1e-12:
+        return np.array([1.0, *(0.5 * rv)]) / math.sqrt(1.0 + 0.25 * a * a)
+    return np.array([math.cos(0.5 * a), *(math.sin(0.5 * a) / a * rv)])
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(4)
+    mujoco.mju_mulQuat(out, a, b)
+    return out
+
+
+def _zyx(r: np.ndarray) -> tuple[float, float, float]:
+    """(yaw, pitch, roll) with r = Rz(yaw)·Ry(pitch)·Rx(roll)."""
+    pitch = math.atan2(-r[2, 0], math.hypot(r[2, 1], r[2, 2]))
+    return math.atan2(r[1, 0], r[0, 0]), pitch, math.atan2(r[2, 1], r[2, 2])
+
+
+def _rates_from_omega(yaw: float, pitch: float, w: np.ndarray) -> tuple[float, float, float]:
+    """ZYX angle rates giving world angular velocity w (inverse of J_ω)."""
+    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    roll_rate = (cy * w[0] + sy * w[1]) / cp
+    return w[2] + sp * roll_rate, -sy * w[0] + cy * w[1], roll_rate
+
+
+def _unwrap(angle: float, near: float) -> float:
+    return angle + 2.0 * math.pi * round((near - angle) / (2.0 * math.pi))
+
+
+class CarrierPlant(Plant):
+    """MuJoCo 6-DoF carrier + mock-up + wall; see the module docstring."""
+
+    joint_names: list[str]
+
+    def __init__(self, **params: Any) -> None:
+        unknown = set(params) - set(DEFAULTS)
+        if unknown:
+            raise ValueError(f'unknown parameter(s) {sorted(unknown)}; known: {sorted(DEFAULTS)}')
+        p = {**DEFAULTS, **params}
+        self.control_period = _number('control_period', p['control_period'], 1e-5, 0.1)
+        sub = p['substeps']
+        if isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or not 1 <= sub <= 100:
+            raise ValueError(f'parameter substeps={sub!r} must be an integer in [1, 100]')
+        self.substeps = int(sub)
+        mass = _number('mockup_mass', p['mockup_mass'], 0.0, 1e5, open_lo=True)
+        size = p['mockup_size']
+        size = _vector('mockup_size', [size] * 3 if np.ndim(size) == 0 else size, 3, 100.0)
+        if np.any(size <= 0):
+            raise ValueError(f'parameter mockup_size={p["mockup_size"]!r} must be > 0 (m)')
+        com = _vector('mockup_com', p['mockup_com'], 3, 100.0)
+        inertia = self._inertia(p['mockup_inertia'], mass, size)
+        self.contact_enabled = p['contact_enabled']
+        if not isinstance(self.contact_enabled, (bool, np.bool_)):
+            raise ValueError(f'parameter contact_enabled={self.contact_enabled!r} must be a bool')
+        self.contact_enabled = bool(self.contact_enabled)
+        wall_x = _number('contact_position', p['contact_position'], -1e4, 1e4)
+        self.contact_stiffness = _number('contact_stiffness', p['contact_stiffness'], 0.0, 1e9,
+                                         open_lo=True)
+        self.contact_damping = _number('contact_damping', p['contact_damping'], 0.0, 1e7)
+        kp_lin = _number('servo_kp_lin', p['servo_kp_lin'], 0.0, 1e12, open_lo=True)
+        kd_lin = _number('servo_kd_lin', p['servo_kd_lin'], 0.0, 1e12)
+        kp_rot = _number('servo_kp_rot', p['servo_kp_rot'], 0.0, 1e12, open_lo=True)
+        kd_rot = _number('servo_kd_rot', p['servo_kd_rot'], 0.0, 1e12)
+        pos0 = _vector('initial_position', p['initial_position'], 3, 1e4)
+        quat0 = _vector('initial_orientation', p['initial_orientation'], 4, 1e3)
+        if np.linalg.norm(quat0) < 1e-9:
+            raise ValueError('parameter initial_orientation must be a non-zero quaternion '
+                             'w, x, y, z')
+        quat0 = quat0 / np.linalg.norm(quat0)
+        self._r0 = _quat_to_mat(quat0)
+        corners = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5)
+                            for sz in (-1.0, 0.0)]) * size
+        front = float(np.max(pos0[0] + corners @ self._r0.T[:, 0]))
+        if self.contact_enabled and wall_x < front:
+            raise ValueError(f'parameter contact_position={wall_x!r} is inside the mock-up at '
+                             f'start; allowed: >= {front:g} m (front face x)')
+        self.contact_position = wall_x
+        com.flags.writeable = inertia.flags.writeable = False
+        self.payload = Payload(mass, com, inertia)
+        self.mockup_size = size
+
+        self._h = self.control_period / self.substeps
+        xml = _MJCF.format(
+            h=float(self._h), g=_fmt(GRAVITY), wall_x=float(wall_x), wall_on=int(self.contact_enabled),
+            imp=CONTACT_IMPEDANCE, quat=_fmt(quat0), com=_fmt(com), mass=float(mass),
+            link=(f'\n<inertial pos="0 0 0" mass="{LINK_MASS!r}" '
+                  f'diaginertia="{_fmt([LINK_INERTIA] * 3)}"/>'),
+            half=_fmt(size / 2), box_z=float(-size[2] / 2),
+            inertia=_fmt([inertia[0, 0], inertia[1, 1], inertia[2, 2],
+                          inertia[0, 1], inertia[0, 2], inertia[1, 2]]),
+            actuators=''.join(
+                f'\n    <general name="servo_{j}" joint="{j}" gainprm="{kp!r}" '
+                f'biastype="affine" biasprm="0 {-kp!r} {-kd!r}"/>'
+                for j, kp, kd in zip(JOINT_NAMES, [kp_lin] * 3 + [kp_rot] * 3,
+                                     [kd_lin] * 3 + [kd_rot] * 3)))
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.joint_names = list(JOINT_NAMES)
+        self._body = m.body('mockup').id
+        self._geom = m.geom('mockup_box').id
+        self._wall = m.geom('wall').id
+        self._adr_f = int(m.sensor_adr[m.sensor('ft_force').id])
+        self._adr_t = int(m.sensor_adr[m.sensor('ft_torque').id])
+        self._site = m.site('ft_sensor').id
+        # contact calibration: direct solref is per unit of the row's inverse inertia
+        a_hat = float(m.body_invweight0[self._body, 0])
+        scale = (1.0 - CONTACT_IMPEDANCE) * a_hat / FACE_CONTACTS
+        solref = (-self.contact_stiffness * scale, -self.contact_damping * scale)
+        m.geom_solref[self._wall] = solref
+        m.geom_solref[self._geom] = solref
+
+        self.servo_gains = dict(kp_lin=kp_lin, kd_lin=kd_lin, kp_rot=kp_rot, kd_rot=kd_rot)
+        self._kp = np.array([kp_lin] * 3 + [kp_rot] * 3)
+        self._kd = np.array([kd_lin] * 3 + [kd_rot] * 3)
+        self.data.qpos[:3] = pos0
+        self._hold()
+        self._check_servo_stability()
+        self._k = 0
+        self._p_d = pos0.copy()
+        self._q_d = quat0.copy()            # setpoint attitude of S (w, x, y, z)
+        self._ang_d = np.zeros(3)           # last hinge setpoint (for unwrapping)
+
+    # --- construction helpers -------------------------------------------------------------
+    @staticmethod
+    def _inertia(value: Any, mass: float, size: np.ndarray) -> np.ndarray:
+        if value is None:
+            sx, sy, sz = size
+            return np.diag([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy]) * mass / 12
+        try:
+            a = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            a = np.full(1, math.nan)
+        if a.size == 3:
+            a = np.diag(a.reshape(3))
+        elif a.size == 9:
+            a = a.reshape(3, 3)
+        ok = a.shape == (3, 3) and bool(np.all(np.isfinite(a)))
+        if ok:
+            ok = bool(np.allclose(a, a.T, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(a).max())))
+        if ok:
+            ev = np.linalg.eigvalsh(a)
+            ok = ev[0] > 0 and ev[0] + ev[1] >= ev[2] * (1 - 1e-9)
+        if not ok:
+            raise ValueError(f'parameter mockup_inertia={value!r} must be 3 diagonal or 3x3 '
+                             'symmetric positive definite values (kg*m^2) whose principal '
+                             'moments satisfy the triangle inequality')
+        return a
+
+    def _check_servo_stability(self) -> None:
+        """The discretised servo (mass matrix at the start) must stay stable with both gains
+        doubled (gain margin 2)."""
+        mass = np.zeros((6, 6))
+        mujoco.mj_fullM(self.model, self.data, mass)
+        h, eye = self._h, np.eye(6)
+        # implicitfast: v⁺ = v + h (M + h·Kd)⁻¹ (−Kp·x − Kd·v),  x⁺ = x + h·v⁺
+        solve = np.linalg.inv(mass + h * np.diag(2 * self._kd))
+        kp, kd = h * solve * (2 * self._kp), h * solve * (2 * self._kd)
+        step = np.block([[eye - h * kp, h * (eye - kd)], [-kp, eye - kd]])
+        rho = float(np.max(np.abs(np.linalg.eigvals(step))))
+        if rho >= 1.0:
+            raise ValueError(f'servo gains servo_kp_lin/kd_lin/kp_rot/kd_rot too stiff for the '
+                             f'physics step {h:g} s (spectral radius {rho:.3f} with doubled '
+                             'gains); allowed: stable with gain margin 2 '
+                             '(lower the gains or raise substeps)')
+
+    # --- Plant API --------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self._k * self.control_period
+
+    @property
+    def step_count(self) -> int:
+        return self._k
+
+    @staticmethod
+    def _twist(value: Any, name: str) -> np.ndarray:
+        t = np.asarray(value, dtype=float).reshape(-1)
+        if t.size != 6 or not np.all(np.isfinite(t)):
+            raise ValueError(f'{name} must be 6 finite numbers [vx, vy, vz, wx, wy, wz]')
+        return t
+
+    def _hinge_setpoint(self, r_sensor: np.ndarray) -> np.ndarray:
+        yaw, pitch, roll = _zyx(r_sensor @ self._r0.T)
+        if abs(pitch) > PITCH_LIMIT:
+            raise RuntimeError(f'carrier pitch setpoint {math.degrees(pitch):.1f} deg beyond '
+                               f'±{math.degrees(PITCH_LIMIT):.0f} deg (wrist singularity)')
+        yaw = _unwrap(yaw, self._ang_d[0])
+        roll = _unwrap(roll, self._ang_d[2])
+        return np.array([yaw, pitch, roll])
+
+    def _joint_rates(self, ang: np.ndarray, twist: np.ndarray) -> np.ndarray:
+        return np.concatenate((twist[:3], _rates_from_omega(ang[0], ang[1], twist[3:])))
+
+    def set_velocity(self, twist6: Sequence[float]) -> None:
+        """Joints (and setpoint) move at ``twist6`` now; the setpoint restarts at the pose."""
+        twist = self._twist(twist6, 'twist6')
+        d = self.data
+        self._ang_d = d.qpos[3:6].copy()
+        d.qvel[:] = self._joint_rates(self._ang_d, twist)
+        self._p_d = d.qpos[:3].copy()
+        self._hold()
+        self._q_d = _mat_to_quat(self._sensor_matrix())
+
+    def _hold(self) -> None:
+        """Forward the current state with the servo force of zero tracking error."""
+        mujoco.mj_forward(self.model, self.data)
+        self.data.ctrl[:] = self.data.qpos + self._kd / self._kp * self.data.qvel
+        self.data.qfrc_applied[:] = self.data.qfrc_bias
+        mujoco.mj_forwardSkip(self.model, self.data, mujoco.mjtStage.mjSTAGE_VEL, 0)
+
+    def _servo(self, p_d: np.ndarray, quat_d: np.ndarray, cmd: np.ndarray) -> None:
+        """Joint servo inputs for the setpoint (needs the position/velocity stages)."""
+        ang = self._hinge_setpoint(_quat_to_mat(quat_d))
+        self._ang_d = ang
+        q_d = np.concatenate((p_d, ang))
+        self.data.ctrl[:] = q_d + self._kd / self._kp * self._joint_rates(ang, cmd)
+        self.data.qfrc_applied[:] = self.data.qfrc_bias    # gravity + Coriolis compensation
+
+    def step(self, cmd_twist6: Sequence[float]) -> None:
+        """Advance one control period T with the command twist held."""
+        cmd = self._twist(cmd_twist6, 'cmd_twist6')
+        m, d, h = self.model, self.data, self._h
+        v, w = cmd[:3], cmd[3:]
+        q_end = _quat_mul(_quat_exp(w * self.control_period), self._q_d)
+        q_end /= np.linalg.norm(q_end)
+        self._hinge_setpoint(_quat_to_mat(q_end))     # raises before any state change
+        for j in range(self.substeps):               # setpoint at the start of each substep
+            self._servo(self._p_d + v * (j * h), _quat_mul(_quat_exp(w * (j * h)), self._q_d),
+                        cmd)
+            mujoco.mj_step2(m, d)
+            mujoco.mj_step1(m, d)
+        self._p_d = self._p_d + v * self.control_period
+        self._q_d = q_end
+        self._servo(self._p_d, self._q_d, cmd)       # outputs: setpoint of now, command held
+        mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
+        self._k += 1
+
+    def set_external_wrench(self, wrench_world: Sequence[float]) -> None:
+        """Extra push on the mock-up COM, [f, τ] world axes (held until changed)."""
+        self.data.xfrc_applied[self._body] = self._twist(wrench_world, 'wrench_world')
+
+    def joint_positions(self) -> np.ndarray:
+        return self.data.qpos.copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        return self.data.qvel.copy()
+
+    def _sensor_matrix(self) -> np.ndarray:
+        return self.data.site_xmat[self._site].reshape(3, 3).copy()
+
+    def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.data.site_xpos[self._site].copy(), _mat_to_quat(self._sensor_matrix())
+
+    def tcp_twist(self) -> np.ndarray:
+        out = np.empty(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site,
+                                 out, 0)
+        return np.concatenate((out[3:], out[:3]))
+
+    def setpoint_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Integrated Cartesian setpoint of S: position (3,) m, quaternion w, x, y, z."""
+        return self._p_d.copy(), self._q_d.copy()
+
+    def flange_wrench(self) -> np.ndarray:
+        s = self.data.sensordata
+        return -np.concatenate((s[self._adr_f:self._adr_f + 3], s[self._adr_t:self._adr_t + 3]))
+
+    def mockup_com_world(self) -> np.ndarray:
+        return self.data.xipos[self._body].copy()
+
+    def contact_wrench_world(self) -> np.ndarray:
+        m, d = self.model, self.data
+        com = d.xipos[self._body]
+        total = np.zeros(6)
+        buf = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.efc_address < 0:
+                continue
+            if c.geom2 == self._geom:
+                sign = 1.0                 # mj_contactForce: force of geom1 on geom2
+            elif c.geom1 == self._geom:
+                sign = -1.0
+            else:
+                continue
+            mujoco.mj_contactForce(m, d, i, buf)
+            frame = c.frame.reshape(3, 3)
+            f = sign * (frame.T @ buf[:3])
+            total[:3] += f
+            total[3:] += np.cross(c.pos - com, f) + sign * (frame.T @ buf[3:])
+        return total
+
+    def contact_penetration(self) -> tuple[float, int]:
+        """Mean penetration (m) of the active mock-up contacts and their number."""
+        d = self.data
+        depth = [-d.contact[i].dist for i in range(d.ncon) if d.contact[i].efc_address >= 0]
+        return (float(np.mean(depth)) if depth else 0.0), len(depth)

@@ -1,0 +1,80 @@
+"""End-to-end: the real node graph in separate processes, read back from the bag."""
+
+import numpy as np
+import pytest
+import yaml
+
+from oossim_ros import topics
+from bag_io import mcap_metadata, read_topics, stamp_ns
+
+PER_STEP = ['/' + t.name.lstrip('/') for t in topics.PER_STEP]
+STEPS = 800   # 0.8 s at 1 kHz: approach, contact (~0.22 s), bounce
+
+
+@pytest.fixture(scope='module')
+def contact_run(tmp_path_factory):
+    """One short lockstep contact run shared by the checks below."""
+    import os
+    import subprocess
+    from conftest import ROOT, next_domain_id, SimRun
+    bag = tmp_path_factory.mktemp('contact') / 'bag'
+    env = dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id()))
+    proc = subprocess.run(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', str(STEPS / 1000),
+                           '--seed', '3', '--out', str(bag)], capture_output=True, text=True,
+                          timeout=240, env=env)
+    return SimRun(proc, bag)
+
+
+def test_run_succeeds_and_prints_bag_last(contact_run):
+    r = contact_run
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    assert lines[-1] == str(r.bag)
+    assert any(line.startswith(f'steps: {STEPS} ') for line in lines), r.stdout
+    assert (r.bag / 'metadata.yaml').is_file() and (r.bag / 'bag_0.mcap').is_file()
+
+
+def test_every_topic_recorded_once_per_step_with_increasing_stamps(contact_run):
+    data = read_topics(contact_run.bag)
+    for name in PER_STEP:
+        msgs = data.get(name)
+        assert msgs, f'{name} missing from the bag'
+        stamps = [stamp_ns(m) for _, m, _ in msgs]
+        assert len(stamps) == STEPS + 1, (name, len(stamps))
+        assert all(b > a for a, b in zip(stamps, stamps[1:])), name
+        assert stamps[0] == 0 and stamps[-1] == STEPS * 1_000_000
+    meta = yaml.safe_load((contact_run.bag / 'metadata.yaml').read_text())
+    info = meta['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    assert all(counts[n] == STEPS + 1 for n in PER_STEP)
+    assert info['message_count'] == sum(len(v) for v in data.values())
+
+
+def test_bag_stores_parameters_scenario_seed_version(contact_run):
+    meta = mcap_metadata(contact_run.bag)
+    assert meta['oossim']['scenario'] == 'contact' and meta['oossim']['seed'] == '3'
+    assert meta['oossim']['package_version'] == '0.1.0'
+    run_params = yaml.safe_load(meta['oossim']['run_parameters'])
+    assert run_params['robot_plant']['ros__parameters']['duration'] == STEPS / 1000
+    nodes = [yaml.safe_load(t) for t in meta['oossim_nodes'].values()]
+    by_node = {n['node'].lstrip('/'): n['parameters'] for n in nodes}
+    assert set(by_node) == {'ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa',
+                            'robot_plant', 'recorder'}
+    assert by_node['ft_sensor']['seed'] == 3
+    assert by_node['tdpa']['pc_mode'] == 'standard'
+
+
+def test_contact_bounce_does_not_gain_energy(contact_run):
+    data = read_topics(contact_run.bag)
+    force = np.array([m.wrench.force.x for _, m, _ in data['/ft_sensor/wrench']])
+    vx = np.array([m.twist.linear.x for _, m, _ in data['/satellite/twist']])
+    truth = np.array([m.wrench.force.x for _, m, _ in data['/robot/contact_wrench']])
+    assert truth.min() < -50, 'the mock-up never touched the contact object'
+    contact = np.flatnonzero(truth < -1.0)
+    before, after = vx[contact[0] - 5], vx[contact[-1] + 5:]
+    assert before == pytest.approx(0.05, abs=1e-3)
+    assert np.all(after < 0), 'no bounce'
+    assert abs(after.mean()) <= before
+    # the compensated sensor tracks the true contact force
+    assert np.abs(force - truth).max() < 5.0 + 0.05 * np.abs(truth).max()

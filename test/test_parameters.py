@@ -1,0 +1,75 @@
+"""Parameter table, scenario files and run composition (pure)."""
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from oossim_ros.parameters import NODE_PARAMETERS, ParameterError, validate_node
+from oossim_ros.run_config import compose, load_scenario, parse_set, to_ros_parameters
+from oossim_ros.tools import prepare_run
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+
+
+def test_every_parameter_has_description_and_valid_default():
+    for node, specs in NODE_PARAMETERS.items():
+        assert len({s.name for s in specs}) == len(specs), node
+        for s in specs:
+            assert s.description, (node, s.name)
+            assert s.validate(s.default, node) == s.default
+
+
+@pytest.mark.parametrize('scenario', sorted(p.stem for p in CONFIG.glob('*.yaml')))
+def test_scenarios_compose(scenario):
+    params = compose(load_scenario(CONFIG / f'{scenario}.yaml'), [])
+    assert set(params) == set(NODE_PARAMETERS)
+    # what the nodes are started with parses back to the same values
+    assert {k: v['ros__parameters'] for k, v in yaml.safe_load(
+        to_ros_parameters(params)).items()} == params
+
+
+@pytest.mark.parametrize('item, message', [
+    ('tdpa.pc_mode=fancy', "'tdpa.pc_mode' = 'fancy' is not allowed; allowed: one of off | standard"),
+    ('robot_plant.mockup_mass=-1', "'robot_plant.mockup_mass' = -1.0 is out of range"),
+    ('satellite_dynamics.inertia=[1, 2]', "'satellite_dynamics.inertia' = [1, 2] has 2 values"),
+    ('delay_channel.delay_ms=.nan', "'delay_channel.delay_ms' = nan is not finite"),
+])
+def test_bad_values_name_the_parameter(item, message):
+    node, name, value = parse_set(item)
+    with pytest.raises(ParameterError) as exc:
+        compose({}, [(node, name, value)])
+    assert message in str(exc.value)
+
+
+@pytest.mark.parametrize('item, message', [
+    ('nonode.x=1', "unknown node 'nonode'"),
+    ('tdpa.nothing=1', "unknown parameter 'tdpa.nothing'"),
+    ('tdpa', 'node.param=value'),
+])
+def test_unknown_node_or_parameter(item, message):
+    with pytest.raises(ParameterError, match=message):
+        parse_set(item)
+
+
+def test_overrides_take_precedence(tmp_path):
+    out = tmp_path / 'p.yaml'
+    rc = prepare_run.main(['--config-dir', str(CONFIG), '--scenario', 'contact', '--rate', '250',
+                           '--seed', '5', '--pc', 'off', '--delay-ms', '20', '--set',
+                           'tdpa.pc_mode=standard', '--bag-dir', 'b', '--output', str(out)])
+    assert rc == 0
+    p = {k: v['ros__parameters'] for k, v in yaml.safe_load(out.read_text()).items()}
+    assert {p[n]['control_period'] for n in p if 'control_period' in p[n]} == {0.004}
+    assert p['ft_sensor']['seed'] == 5 and p['recorder']['seed'] == 5
+    assert p['tdpa']['pc_mode'] == 'standard' and p['delay_channel']['delay_ms'] == 20.0
+    assert p['recorder']['scenario'] == 'contact'
+
+
+def test_prepare_run_reports_bad_scenario(tmp_path, capsys):
+    rc = prepare_run.main(['--config-dir', str(CONFIG), '--scenario', 'nope', '--bag-dir', 'b',
+                           '--output', str(tmp_path / 'p.yaml')])
+    assert rc == 2 and "unknown scenario 'nope'" in capsys.readouterr().err
+
+
+def test_validate_node_defaults():
+    assert validate_node('tdpa', {})['pc_mode'] == 'standard'
