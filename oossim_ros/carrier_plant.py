@@ -424,6 +424,14 @@ class CarrierPlant(Plant):
                                  out, 0)
         return np.concatenate((out[3:], out[:3]))
 
+    def tcp_acceleration(self) -> np.ndarray:
+        """[a_S; α] of the sensor frame (world axes) at the instant of flange_wrench(),
+        gravity excluded (what an ideal IMU on the flange minus g reports)."""
+        out = np.empty(6)
+        mujoco.mj_objectAcceleration(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE,
+                                     self._site, out, 0)
+        return np.concatenate((out[3:] + self.model.opt.gravity, out[:3]))
+
     def setpoint_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Integrated Cartesian setpoint of S: position (3,) m, quaternion w, x, y, z."""
         return self._p_d.copy(), self._q_d.copy()

@@ -9,8 +9,9 @@ contact wrench (f_c, τ_c about C), in world axes (R: sensor -> world, r_w = R·
 so the contact wrench is
     f_c = R·f_s − m·g + m·a_C
     τ_c = R·(τ_s − r × f_s) + I_w·α + ω × I_w·ω
-with a_C = a_S + α × r_w + ω × (ω × r_w). The accelerations come from the backward
-difference of the sensor frame's measured twist (a_S, α) = (t(k) − t(k−1))/T.
+with a_C = a_S + α × r_w + ω × (ω × r_w). The sensor frame's twist (v_S, ω) and
+acceleration (a_S, α, gravity excluded) are measured at the instant of the wrench sample
+(the plant reports them; a velocity difference over a sample would lag the wrench).
 """
 
 from __future__ import annotations
@@ -20,33 +21,30 @@ import numpy as np
 
 class FtCompensation:
     def __init__(self, payload_mass: float, payload_com, payload_inertia, gravity,
-                 period: float, inertial: bool = True, noise_force_std: float = 0.0,
+                 inertial: bool = True, noise_force_std: float = 0.0,
                  noise_torque_std: float = 0.0, seed: int = 0):
         self.mass = float(payload_mass)
         self.com = np.asarray(payload_com, float)
         self.inertia = np.asarray(payload_inertia, float).reshape(3, 3)
         self.gravity = np.asarray(gravity, float)
-        self.period = period
         self.inertial = inertial
         self.noise_std = np.array([noise_force_std] * 3 + [noise_torque_std] * 3)
         self._rng = np.random.default_rng(seed)
-        self._last_twist: np.ndarray | None = None
 
     def contact_wrench(self, raw_sensor: np.ndarray, sensor_rotation: np.ndarray,
-                       sensor_twist: np.ndarray | None = None) -> np.ndarray:
+                       sensor_twist: np.ndarray | None = None,
+                       sensor_accel: np.ndarray | None = None) -> np.ndarray:
         """Contact wrench on the mock-up (world axes, torque about its COM), plus noise.
 
-        ``sensor_twist``: [v_S; ω] of the sensor frame (world), one per sample.
+        ``sensor_twist`` [v_S; ω] and ``sensor_accel`` [a_S; α]: the sensor frame's
+        motion in world axes (both needed for the inertial compensation).
         """
         R = sensor_rotation
         f_s, tau_s = raw_sensor[:3], raw_sensor[3:]
         f_c = R @ f_s - self.mass * self.gravity
         tau_c = R @ (tau_s - np.cross(self.com, f_s))
-        if self.inertial and sensor_twist is not None:
-            last = sensor_twist if self._last_twist is None else self._last_twist
-            acc = (sensor_twist - last) / self.period
-            self._last_twist = np.array(sensor_twist, float)
-            w, a_s, alpha = sensor_twist[3:], acc[:3], acc[3:]
+        if self.inertial and sensor_twist is not None and sensor_accel is not None:
+            w, a_s, alpha = sensor_twist[3:], sensor_accel[:3], sensor_accel[3:]
             r_w = R @ self.com
             a_c = a_s + np.cross(alpha, r_w) + np.cross(w, np.cross(w, r_w))
             inertia_w = R @ self.inertia @ R.T

@@ -64,6 +64,11 @@ class Plant(ABC):
         """(6,) world-axes twist of the sensor origin, m/s and rad/s."""
 
     @abstractmethod
+    def tcp_acceleration(self) -> np.ndarray:
+        """(6,) world-axes acceleration of the sensor origin (gravity excluded), at the
+        instant of flange_wrench(): m/s² and rad/s²."""
+
+    @abstractmethod
     def flange_wrench(self) -> np.ndarray:
         """(6,) wrench the mock-up exerts on the flange: S axes, torque about the S origin."""
 

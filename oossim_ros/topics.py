@@ -30,6 +30,7 @@ TDPA_BETA = Topic('tdpa/beta', 'geometry_msgs/msg/TwistStamped')
 JOINT_STATES = Topic('robot/joint_states', 'sensor_msgs/msg/JointState')
 TCP_POSE = Topic('robot/tcp_pose', 'geometry_msgs/msg/PoseStamped')
 TCP_TWIST = Topic('robot/tcp_twist', 'geometry_msgs/msg/TwistStamped')
+TCP_ACCEL = Topic('robot/tcp_accel', 'geometry_msgs/msg/AccelStamped')
 CONTACT_WRENCH = Topic('robot/contact_wrench', 'geometry_msgs/msg/WrenchStamped')
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 DIAGNOSTICS = Topic('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
@@ -37,7 +38,7 @@ PARAMETERS = Topic('oossim/parameters', 'std_msgs/msg/String', latched=True)
 
 # Everything the recorder stores by default.
 ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_ENERGY, DELAY_TWIST, TDPA_TWIST,
-       TDPA_ENERGY, TDPA_BETA, JOINT_STATES, TCP_POSE, TCP_TWIST, CONTACT_WRENCH, CLOCK,
-       DIAGNOSTICS, PARAMETERS]
+       TDPA_ENERGY, TDPA_BETA, JOINT_STATES, TCP_POSE, TCP_TWIST, TCP_ACCEL, CONTACT_WRENCH,
+       CLOCK, DIAGNOSTICS, PARAMETERS]
 # Published exactly once per simulation step (lockstep).
 PER_STEP = [t for t in ALL if t not in (DIAGNOSTICS, PARAMETERS)]

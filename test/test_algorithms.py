@@ -151,7 +151,7 @@ def test_ft_compensation_removes_static_payload():
     R = rotation.to_matrix(rotation.exp(np.array([0.3, -0.2, 0.5])))
     f_s = R.T @ (m * g)                 # the mock-up's weight pulling on the sensor
     tau_s = np.cross(r, f_s)
-    comp = FtCompensation(m, r, np.eye(3), g, T)
+    comp = FtCompensation(m, r, np.eye(3), g)
     np.testing.assert_allclose(comp.contact_wrench(np.concatenate((f_s, tau_s)), R),
                                np.zeros(6), atol=1e-9)
     # a contact force of 50 N along x applied at the COM appears as is
@@ -164,23 +164,21 @@ def test_ft_compensation_removes_inertial_load_of_a_spinning_payload():
     """Payload rotating about z and accelerating: the flange carries exactly its
     Newton–Euler load, which the compensation must remove (no contact)."""
     m, r, I = 50.0, np.array([0.1, 0.0, -0.3]), np.diag([2.0, 3.0, 4.0])
-    comp = FtCompensation(m, r, I, [0, 0, -9.81], T)
+    comp = FtCompensation(m, r, I, [0, 0, -9.81])
     g = np.array([0, 0, -9.81])
-    w0, alpha, a_s = np.array([0, 0, 0.5]), np.array([0, 0, 2.0]), np.array([1.0, 0, 0])
-    t0 = np.concatenate((np.zeros(3), w0))
-    t1 = np.concatenate((a_s * T, w0 + alpha * T))
-    comp.contact_wrench(np.zeros(6), np.eye(3), t0)
-    w = t1[3:]
+    w, alpha, a_s = np.array([0.1, 0, 0.5]), np.array([0, 0.3, 2.0]), np.array([1.0, 0, 0])
     a_c = a_s + np.cross(alpha, r) + np.cross(w, np.cross(w, r))
     f_s = m * (g - a_c)                                  # flange pull = −(flange on payload)
     tau_s = np.cross(r, f_s) - (I @ alpha + np.cross(w, I @ w))
-    np.testing.assert_allclose(comp.contact_wrench(np.concatenate((f_s, tau_s)), np.eye(3), t1),
-                               np.zeros(6), atol=1e-9)
+    twist, accel = np.concatenate((np.zeros(3), w)), np.concatenate((a_s, alpha))
+    np.testing.assert_allclose(
+        comp.contact_wrench(np.concatenate((f_s, tau_s)), np.eye(3), twist, accel),
+        np.zeros(6), atol=1e-9)
 
 
 def test_ft_noise_is_seeded():
-    a = FtCompensation(1, [0, 0, 0], np.eye(3), [0, 0, 0], T, True, 0.5, 0.05, seed=7)
-    b = FtCompensation(1, [0, 0, 0], np.eye(3), [0, 0, 0], T, True, 0.5, 0.05, seed=7)
+    a = FtCompensation(1, [0, 0, 0], np.eye(3), [0, 0, 0], True, 0.5, 0.05, seed=7)
+    b = FtCompensation(1, [0, 0, 0], np.eye(3), [0, 0, 0], True, 0.5, 0.05, seed=7)
     samples = [a.contact_wrench(np.zeros(6), np.eye(3)) for _ in range(2000)]
     np.testing.assert_array_equal(samples[-1], [b.contact_wrench(np.zeros(6), np.eye(3))
                                                 for _ in range(2000)][-1])

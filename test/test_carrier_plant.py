@@ -226,3 +226,22 @@ def test_step_rate():
     rate = n / (time.perf_counter() - t0)
     print(f'\nCarrierPlant.step: {rate:.0f} steps/s (substeps={p.substeps}, with contact)')
     assert rate > 200
+
+
+def test_push_measured_exactly_after_inertial_compensation():
+    """A 20 N push at the COM while the servo accelerates the mock-up: the flange wrench
+    compensated with the plant's instantaneous sensor-frame motion gives back 20 N."""
+    from oossim_ros import rotation
+    from oossim_ros.ft_compensation import FtCompensation
+    plant = CarrierPlant(contact_enabled=False)
+    comp = FtCompensation(100.0, [0, 0, -0.3], np.eye(3) * 6.0, [0, 0, -9.81])
+    cmd = np.zeros(6)
+    for k in range(150):
+        plant.set_external_wrench([20.0, 0, 0, 0, 0, 0])
+        cmd[0] += 0.15 * 1e-3                 # the servo accelerates at 0.15 m/s² meanwhile
+        plant.step(cmd)
+    _, q = plant.tcp_pose()
+    w = comp.contact_wrench(plant.flange_wrench(), rotation.to_matrix(q), plant.tcp_twist(),
+                            plant.tcp_acceleration())
+    np.testing.assert_allclose(w[:3], [20.0, 0, 0], atol=0.05)
+    assert np.abs(w[3:]).max() < 0.05

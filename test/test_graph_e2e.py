@@ -78,3 +78,78 @@ def test_contact_bounce_does_not_gain_energy(contact_run):
     assert abs(after.mean()) <= before
     # the compensated sensor tracks the true contact force
     assert np.abs(force - truth).max() < 5.0 + 0.05 * np.abs(truth).max()
+
+
+def test_lockstep_runs_are_deterministic(run_sim, contact_run):
+    """Same scenario and seed: identical data on every topic (raw CDR bytes)."""
+    again = run_sim('--duration', str(STEPS / 1000), '--seed', '3', name='again')
+    assert again.returncode == 0, again.stderr
+    a, b = read_topics(contact_run.bag), read_topics(again.bag)
+    for name in PER_STEP:
+        assert [raw for _, _, raw in a[name]] == [raw for _, _, raw in b[name]], name
+    # diagnostics of several nodes interleave by arrival: compare them per node and stamp
+    def diagnostics(data):
+        return sorted((m.status[0].name, stamp_ns(m), raw) for _, m, raw in data['/diagnostics'])
+    assert diagnostics(a) == diagnostics(b)
+    other = run_sim('--duration', '0.05', '--seed', '4', name='other_seed')
+    c = read_topics(other.bag)
+    n = len(c['/ft_sensor/wrench'])
+    assert [r for _, _, r in c['/ft_sensor/wrench']] != [r for _, _, r in a['/ft_sensor/wrench'][:n]]
+
+
+def test_free_float_push_momentum_equals_impulse(run_sim):
+    r = run_sim('--scenario', 'free_float', '--duration', '0.4',
+                '--set', 'ft_sensor.noise_force_std=0.0', '--set', 'ft_sensor.noise_torque_std=0.0')
+    assert r.returncode == 0, r.stderr
+    data = read_topics(r.bag)
+    v = np.array([[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z]
+                  for _, m, _ in data['/satellite/twist']])
+    f = np.array([m.wrench.force.x for _, m, _ in data['/ft_sensor/wrench']])
+    impulse = f.sum() * 1e-3
+    assert impulse == pytest.approx(2.0, rel=0.01)          # 20 N for 0.1 s
+    assert 100 * v[-1, 0] == pytest.approx(impulse, rel=0.005)
+    assert np.abs(v[-1, 1:]).max() < 1e-3
+    tcp = np.array([m.twist.linear.x for _, m, _ in data['/robot/tcp_twist']])
+    assert tcp[-1] == pytest.approx(v[-1, 0], rel=0.01)     # the robot renders the drift
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--set', 'robot_plant.contact_stiffness=-5'], "'robot_plant.contact_stiffness' = -5.0"),
+    (['--pc', 'sometimes'], "'tdpa.pc_mode' = 'sometimes'"),
+    (['--set', 'tdpa.no_such=1'], "unknown parameter 'tdpa.no_such'"),
+    (['--scenario', 'nowhere'], "unknown scenario 'nowhere'"),
+])
+def test_bad_parameter_fails_before_start_naming_it(run_sim, args, message):
+    r = run_sim(*args)
+    assert r.returncode == 2
+    assert message in r.stderr
+    assert not r.bag.exists()
+
+
+def test_node_rejects_bad_parameter_at_startup(tmp_path):
+    """A node started directly with an out-of-range value exits 2 naming it."""
+    import os
+    import shutil
+    import subprocess
+    from conftest import next_domain_id
+    exe = shutil.which('tdpa')
+    assert exe, 'tdpa executable not installed'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()))
+    r = subprocess.run([exe, '--ros-args', '-p', 'beta_max:=-1.0'], capture_output=True,
+                       text=True, timeout=60, env=env)
+    assert r.returncode == 2
+    assert "parameter 'tdpa.beta_max' = -1.0 is out of range" in r.stderr
+
+
+def test_realtime_mode_runs_on_the_wall_clock(run_sim):
+    import time
+    t0 = time.monotonic()
+    r = run_sim('--timing', 'realtime', '--rate', '100', '--duration', '1.0')
+    assert r.returncode == 0, r.stderr
+    data = read_topics(r.bag)
+    clock = data['/clock']
+    assert len(clock) == 101
+    # log (receive) times span about the simulated second
+    span = (clock[-1][0] - clock[0][0]) * 1e-9
+    assert 0.9 < span < 1.5, span
+    assert time.monotonic() - t0 > 1.0

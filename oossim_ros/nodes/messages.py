@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import (AccelStamped, PoseStamped, TwistStamped, Vector3Stamped,
+                               WrenchStamped)
 
 _NS = 1_000_000_000
 MAX_ABS = 1e9   # larger magnitudes are absurd in every field of the graph
@@ -32,6 +33,19 @@ def wrench_vec(msg: WrenchStamped) -> np.ndarray:
 def twist_vec(msg: TwistStamped) -> np.ndarray:
     v, w = msg.twist.linear, msg.twist.angular
     return np.array([v.x, v.y, v.z, w.x, w.y, w.z])
+
+
+def accel_vec(msg: AccelStamped) -> np.ndarray:
+    a, al = msg.accel.linear, msg.accel.angular
+    return np.array([a.x, a.y, a.z, al.x, al.y, al.z])
+
+
+def accel_msg(vec, ns: int, frame: str) -> AccelStamped:
+    m = AccelStamped()
+    set_stamp(m, ns, frame)
+    a, al = m.accel.linear, m.accel.angular
+    a.x, a.y, a.z, al.x, al.y, al.z = (float(x) for x in vec)
+    return m
 
 
 def pose_vecs(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,7 @@ realtime: a wall-clock timer steps at 1/T with the last command received.
 import time
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -54,6 +54,7 @@ class RobotPlantNode(OossimNode):
         pubs = {}
         for t, typ in ((topics.CLOCK, Clock), (topics.JOINT_STATES, JointState),
                        (topics.TCP_POSE, PoseStamped), (topics.TCP_TWIST, TwistStamped),
+                       (topics.TCP_ACCEL, AccelStamped),
                        (topics.CONTACT_WRENCH, WrenchStamped), (topics.FT_RAW, WrenchStamped)):
             pubs[t.name] = self.create_publisher(typ, t.name, qos_for(t))
         self.pubs = pubs
@@ -119,6 +120,8 @@ class RobotPlantNode(OossimNode):
                 messages.pose_msg(pos, quat, ns, topics.FRAME_WORLD)),
                (self.pubs[topics.TCP_TWIST.name],
                 messages.twist_msg(pl.tcp_twist(), ns, topics.FRAME_WORLD)),
+               (self.pubs[topics.TCP_ACCEL.name],
+                messages.accel_msg(pl.tcp_acceleration(), ns, topics.FRAME_WORLD)),
                (self.pubs[topics.CONTACT_WRENCH.name],
                 messages.wrench_msg(pl.contact_wrench_world(), ns, topics.FRAME_WORLD)),
                (self.pubs[topics.FT_RAW.name],

@@ -127,7 +127,7 @@ def run(factory: Callable[[], OossimNode], executor: str | None = None) -> None:
             print(f'[{_node_name(factory)}] error: {exc}', file=sys.stderr, flush=True)
             code = 2
             return
-        kind = executor or os.environ.get('OOSSIM_EXECUTOR', 'single')
+        kind = executor or os.environ.get('OOSSIM_EXECUTOR', 'events')
         if kind == 'events':
             from rclpy.experimental import EventsExecutor
             ex = EventsExecutor()
