@@ -55,6 +55,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from . import rotation
 from .plant import Payload, Plant
 
 JOINT_NAMES = ['carrier_x', 'carrier_y', 'carrier_z',
@@ -150,32 +151,6 @@ def _vector(name: str, value: Any, n: int, bound: float) -> np.ndarray:
     return v
 
 
-def _quat_to_mat(q: np.ndarray) -> np.ndarray:
-    m = np.empty(9)
-    mujoco.mju_quat2Mat(m, q)
-    return m.reshape(3, 3)
-
-
-def _mat_to_quat(r: np.ndarray) -> np.ndarray:
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(r, dtype=float).reshape(9))
-    return q
-
-
-def _quat_exp(rv: np.ndarray) -> np.ndarray:
-    """Unit quaternion of the rotation vector rv (rad)."""
-    a = float(np.linalg.norm(rv))
-    if a < 1e-12:
-        return np.array([1.0, *(0.5 * rv)]) / math.sqrt(1.0 + 0.25 * a * a)
-    return np.array([math.cos(0.5 * a), *(math.sin(0.5 * a) / a * rv)])
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, a, b)
-    return out
-
-
 def _zyx(r: np.ndarray) -> tuple[float, float, float]:
     """(yaw, pitch, roll) with r = Rz(yaw)·Ry(pitch)·Rx(roll)."""
     pitch = math.atan2(-r[2, 0], math.hypot(r[2, 1], r[2, 2]))
@@ -233,7 +208,7 @@ class CarrierPlant(Plant):
             raise ValueError('parameter initial_orientation must be a non-zero quaternion '
                              'w, x, y, z')
         quat0 = quat0 / np.linalg.norm(quat0)
-        self._r0 = _quat_to_mat(quat0)
+        self._r0 = rotation.to_matrix(quat0)
         corners = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5)
                             for sz in (-1.0, 0.0)]) * size
         front = float(np.max(pos0[0] + corners @ self._r0.T[:, 0]))
@@ -366,7 +341,7 @@ class CarrierPlant(Plant):
         d.qvel[:] = self._joint_rates(self._ang_d, twist)
         self._p_d = d.qpos[:3].copy()
         self._hold()
-        self._q_d = _mat_to_quat(self._sensor_matrix())
+        self._q_d = rotation.from_matrix(self._sensor_matrix())
 
     def _hold(self) -> None:
         """Forward the current state with the servo force of zero tracking error."""
@@ -377,7 +352,7 @@ class CarrierPlant(Plant):
 
     def _servo(self, p_d: np.ndarray, quat_d: np.ndarray, cmd: np.ndarray) -> None:
         """Joint servo inputs for the setpoint (needs the position/velocity stages)."""
-        ang = self._hinge_setpoint(_quat_to_mat(quat_d))
+        ang = self._hinge_setpoint(rotation.to_matrix(quat_d))
         self._ang_d = ang
         q_d = np.concatenate((p_d, ang))
         self.data.ctrl[:] = q_d + self._kd / self._kp * self._joint_rates(ang, cmd)
@@ -388,11 +363,11 @@ class CarrierPlant(Plant):
         cmd = self._twist(cmd_twist6, 'cmd_twist6')
         m, d, h = self.model, self.data, self._h
         v, w = cmd[:3], cmd[3:]
-        q_end = _quat_mul(_quat_exp(w * self.control_period), self._q_d)
+        q_end = rotation.multiply(rotation.exp(w * self.control_period), self._q_d)
         q_end /= np.linalg.norm(q_end)
-        self._hinge_setpoint(_quat_to_mat(q_end))     # raises before any state change
+        self._hinge_setpoint(rotation.to_matrix(q_end))     # raises before any state change
         for j in range(self.substeps):               # setpoint at the start of each substep
-            self._servo(self._p_d + v * (j * h), _quat_mul(_quat_exp(w * (j * h)), self._q_d),
+            self._servo(self._p_d + v * (j * h), rotation.multiply(rotation.exp(w * (j * h)), self._q_d),
                         cmd)
             mujoco.mj_step2(m, d)
             mujoco.mj_step1(m, d)
@@ -416,7 +391,7 @@ class CarrierPlant(Plant):
         return self.data.site_xmat[self._site].reshape(3, 3).copy()
 
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.data.site_xpos[self._site].copy(), _mat_to_quat(self._sensor_matrix())
+        return self.data.site_xpos[self._site].copy(), rotation.from_matrix(self._sensor_matrix())
 
     def tcp_twist(self) -> np.ndarray:
         out = np.empty(6)

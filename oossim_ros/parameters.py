@@ -37,8 +37,9 @@ class Spec:
         if self.type == DOUBLE_ARRAY:
             parts.append(f'{self.length} values' if self.length else 'a list')
         if self.min is not None or self.max is not None:
-            lo = '-inf' if self.min is None else f'{self.min:g}'
-            hi = 'inf' if self.max is None else f'{self.max:g}'
+            fmt = (lambda v: str(int(v))) if self.type == INT else (lambda v: f'{v:g}')
+            lo = '-inf' if self.min is None else fmt(self.min)
+            hi = 'inf' if self.max is None else fmt(self.max)
             parts.append(f'in [{lo}, {hi}]' + (f' {self.unit}' if self.unit else ''))
         return ', '.join(parts) or self.type
 

@@ -203,3 +203,14 @@ def test_rotation_helpers():
                                atol=1e-12)
     with pytest.raises(ValueError):
         rotation.normalize(np.zeros(4))
+
+
+def test_quaternion_from_matrix_round_trip():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        q = rotation.normalize(rng.normal(size=4))
+        q = q if q[0] >= 0 else -q
+        np.testing.assert_allclose(rotation.from_matrix(rotation.to_matrix(q)), q, atol=1e-12)
+    q = rotation.exp(np.array([np.pi, 0, 0]))      # 180°: the trace <= 0 branch
+    np.testing.assert_allclose(rotation.to_matrix(rotation.from_matrix(rotation.to_matrix(q))),
+                               rotation.to_matrix(q), atol=1e-12)

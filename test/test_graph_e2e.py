@@ -153,3 +153,47 @@ def test_realtime_mode_runs_on_the_wall_clock(run_sim):
     span = (clock[-1][0] - clock[0][0]) * 1e-9
     assert 0.9 < span < 1.5, span
     assert time.monotonic() - t0 > 1.0
+
+
+def processes_in_domain(domain: int) -> list[int]:
+    """PIDs of live processes started with this ROS_DOMAIN_ID."""
+    from pathlib import Path
+    found = []
+    for proc in Path('/proc').glob('[0-9]*'):
+        try:
+            env = (proc / 'environ').read_bytes().split(b'\0')
+        except OSError:
+            continue
+        if f'ROS_DOMAIN_ID={domain}'.encode() in env:
+            found.append(int(proc.name))
+    return found
+
+
+def test_sigint_stops_everything_and_leaves_a_readable_bag(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import time
+    from conftest import ROOT, next_domain_id
+    domain = next_domain_id()
+    bag = tmp_path / 'interrupted'
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '600',
+                             '--out', str(bag)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=dict(os.environ, OOSSIM_DOMAIN_ID=str(domain)))
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not list(bag.glob('*.mcap')):
+        time.sleep(0.2)
+    time.sleep(3.0)                        # some hundreds of steps
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert time.monotonic() - t0 < 5.0
+    assert proc.returncode == 130
+    assert out.strip().splitlines()[-1] == str(bag)
+    assert processes_in_domain(domain) == []
+    data = read_topics(bag)
+    n = len(data['/clock'])
+    assert n > 50, n
+    # the loop's topics were all recorded up to the stop (within the last few steps)
+    for name in PER_STEP:
+        assert abs(len(data[name]) - n) <= 3, (name, len(data[name]), n)

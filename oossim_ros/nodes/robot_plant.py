@@ -93,6 +93,7 @@ class RobotPlantNode(OossimNode):
             return
         self._timer.cancel()
         self.started = True
+        self._start_wall = time.monotonic()
         self._publish_state()
         if self.p['timing'] == 'lockstep':
             self._timer = self.create_timer(0.01, self._on_watchdog)
@@ -155,6 +156,11 @@ class RobotPlantNode(OossimNode):
         if self.total_steps is not None and self.k >= self.total_steps:
             self.finished = True
 
+    def _rate_report(self) -> None:
+        wall = time.monotonic() - self._start_wall if self.started else 0.0
+        self.counters['wall_time_ms'] = int(wall * 1000)
+        self.counters['steps_per_wall_second'] = int(self.k / wall) if wall > 0 else 0
+
     def _on_command(self, msg: TwistStamped):
         if msg.header.frame_id != topics.FRAME_WORLD:
             self.count('rejected_frame')
@@ -204,6 +210,7 @@ class RobotPlantNode(OossimNode):
         self._advance(cmd)
 
     def on_shutdown(self):
+        self._rate_report()
         self.maybe_publish_diagnostics(self._stamp(self.k), force=True)
 
 

@@ -42,6 +42,8 @@ def summarize(bag: Path) -> dict:
     plant = diag.get('robot_plant', {})
     return {'steps': max(steps - 1, 0), 'lockstep_retries': int(plant.get('lockstep_retries', 0)),
             'lockstep_misses': int(plant.get('lockstep_misses', 0)),
+            'held_commands': int(plant.get('held_commands', 0)),
+            'steps_per_wall_second': int(plant.get('steps_per_wall_second', 0)),
             'peak_contact_force': peak_force,
             'kinetic_energy_start': energy[0] if energy else float('nan'),
             'kinetic_energy_end': energy[-1] if energy else float('nan')}
@@ -51,7 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     s = summarize(Path(argv[0]))
     print(f"steps: {s['steps']}  lockstep retries: {s['lockstep_retries']}  "
-          f"misses: {s['lockstep_misses']}")
+          f"misses: {s['lockstep_misses']}  held commands: {s['held_commands']}  "
+          f"({s['steps_per_wall_second']} steps per wall second)")
     print(f"peak contact force: {s['peak_contact_force']:.2f} N")
     print(f"satellite kinetic energy: start {s['kinetic_energy_start']:.6f} J, "
           f"end {s['kinetic_energy_end']:.6f} J")
