@@ -1,7 +1,39 @@
-"""Constant sample delay: at step k output the input of step k−µ. Pure."""
+"""Sample delays of the facility's command (or measurement) path. Pure.
+
+``DelayLine``: constant delay, at step k output the input of step k−µ.
+
+``DelayModel``: one input and one output per step k, with what each option
+models in OOS-SIM:
+
+* constant delay µ0 (``delay``): robot interpolation latency and the
+  controller cycle, the same every sample (exactly ``DelayLine``);
+* time-varying delay µ(k) = µ0 + d(k), |d| ≤ A (``variation``): a space link
+  or a shared network whose latency drifts. ``'sine'``:
+  d = round(A·sin(2πk/P)). ``'random'``: bounded random walk x(k) =
+  x(k−1) + s·U(−1, 1), reflected at ±A, d = round(x); the default step
+  s = A·√(3/P) makes the walk's RMS excursion over one period P equal A;
+* jitter: a per-message extra delay 0…J samples (``jitter``), bus or network
+  jitter; ``'uniform'`` or ``'normal'`` (Gaussian, mean J/2, σ J/4,
+  truncated to 0…J);
+* message loss with probability p (``loss_probability``): dropped packets.
+  ``loss_burst_length`` L = 0: independent losses; L ≥ 1: Gilbert–Elliott
+  two-state chain (Bad = lost), P(Bad→Good) = 1/L, P(Good→Bad) = p/(L(1−p)),
+  stationary loss p, mean burst L (L = 1/(1−p) is the independent case).
+
+Semantics: input j arrives at step j + µ(j) + jitter(j) unless lost. At step
+k the output is the newest-stamped input that has arrived by k; an arrival
+older than the current output is discarded (``reordered``); if nothing newer
+arrived the last output is held (``held``, counted once a real input was
+output); before anything arrived the initial fill ('first' input or 'zero').
+``last_delay`` = k − index of the output sample (the nominal µ(k) during the
+fill); ``last_arrival`` = step at which the input just sent arrives (None if
+lost). Without loss ``last_delay`` stays in [mu_min, mu_max]. Variation, jitter and loss
+draw from independent streams spawned from ``seed``: deterministic per seed.
+"""
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -33,3 +65,195 @@ class DelayLine:
             self._queue.extend(prefill.copy() for _ in range(self.samples))
         self._queue.append(value.copy())
         return self._queue.popleft()
+
+
+VARIATION_KINDS = ('none', 'sine', 'random')
+JITTER_KINDS = ('uniform', 'normal')
+FILLS = ('first', 'zero')
+
+
+def _require(ok: bool, name: str, allowed: str, value: object) -> None:
+    if not ok:
+        raise ValueError(f'{name} must be {allowed}, got {value!r}')
+
+
+def _is_int(x: object) -> bool:
+    return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
+
+
+def _is_real(x: object) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool) \
+        and math.isfinite(x)
+
+
+class _Draws:
+    """Scalar draws from a Generator, taken in blocks (fast per step)."""
+
+    def __init__(self, rng: np.random.Generator, normal: bool = False, block: int = 4096):
+        self._rng, self._normal, self._block = rng, normal, block
+        self._buf: list[float] = []
+        self._i = 0
+
+    def __call__(self) -> float:
+        if self._i == len(self._buf):
+            draw = self._rng.standard_normal if self._normal else self._rng.random
+            self._buf, self._i = draw(self._block).tolist(), 0
+        self._i += 1
+        return self._buf[self._i - 1]
+
+
+class DelayModel:
+    """Delay channel with drift, jitter and loss (all in samples; see module doc)."""
+
+    def __init__(self, delay: int, *, variation: int = 0, variation_kind: str = 'none',
+                 variation_period: int = 1000, variation_step: float | None = None,
+                 jitter: int = 0, jitter_kind: str = 'uniform',
+                 loss_probability: float = 0.0, loss_burst_length: float = 0.0,
+                 fill: str = 'first', seed: int = 0):
+        _require(_is_int(delay) and delay >= 0, 'delay', 'an integer >= 0 (samples)', delay)
+        _require(_is_int(variation) and 0 <= variation <= delay, 'variation',
+                 f'an integer in [0, delay={delay}] (samples)', variation)
+        _require(variation_kind in VARIATION_KINDS, 'variation_kind',
+                 f'one of {VARIATION_KINDS}', variation_kind)
+        _require(variation_kind != 'none' or variation == 0, 'variation_kind',
+                 "'sine' or 'random' when variation > 0", variation_kind)
+        _require(_is_int(variation_period) and variation_period >= 2, 'variation_period',
+                 'an integer >= 2 (samples)', variation_period)
+        if variation_step is None:
+            variation_step = variation * math.sqrt(3.0 / variation_period)
+        _require(_is_real(variation_step) and variation_step >= 0, 'variation_step',
+                 'a finite number >= 0 (samples per step)', variation_step)
+        _require(_is_int(jitter) and jitter >= 0, 'jitter', 'an integer >= 0 (samples)', jitter)
+        _require(jitter_kind in JITTER_KINDS, 'jitter_kind', f'one of {JITTER_KINDS}', jitter_kind)
+        p, L = loss_probability, loss_burst_length
+        _require(_is_real(p) and 0 <= p < 1, 'loss_probability', 'in [0, 1)', p)
+        _require(_is_real(L) and (L == 0 or L >= 1), 'loss_burst_length',
+                 '0 (independent losses) or >= 1 (mean burst, messages)', L)
+        _require(L == 0 or p <= L / (L + 1), 'loss_probability',
+                 f'<= L/(L+1) = {L / (L + 1) if L else 0:.4g} for loss_burst_length L={L}', p)
+        _require(fill in FILLS, 'fill', f'one of {FILLS}', fill)
+        _require(_is_int(seed) and seed >= 0, 'seed', 'an integer >= 0', seed)
+        self.delay, self.variation = int(delay), int(variation)
+        self.variation_kind = variation_kind
+        self.variation_period, self.variation_step = int(variation_period), float(variation_step)
+        self.jitter, self.jitter_kind = int(jitter), jitter_kind
+        self.loss_probability, self.loss_burst_length = float(p), float(L)
+        self.fill, self.seed = fill, int(seed)
+        rv, rj, rl = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3))
+        self._u_var, self._u_loss = _Draws(rv), _Draws(rl)
+        self._u_jit = _Draws(rj, normal=jitter_kind == 'normal')
+        self._to_bad = p / (L * (1 - p)) if L else 0.0
+        self._to_good = 1.0 / L if L else 0.0
+        self._bad = False
+        self._walk = 0.0
+        self._pending: dict[int, list[tuple[int, np.ndarray]]] = {}
+        self._out: np.ndarray | None = None
+        self._index = -1
+        self.steps = 0
+        self.lost = self.held = self.reordered = 0
+        self.last_delay = self.delay
+        self.last_index = -1
+        self.last_mu = self.delay
+        self.last_arrival: int | None = None
+
+    @property
+    def mu_min(self) -> int:
+        return self.delay - self.variation
+
+    @property
+    def mu_max(self) -> int:
+        return self.delay + self.variation + self.jitter
+
+    def _mu(self, k: int) -> int:
+        """Nominal (jitter-free) delay of the input sent at step k."""
+        A = self.variation
+        if A == 0:
+            return self.delay
+        if self.variation_kind == 'sine':
+            return self.delay + int(round(A * math.sin(2 * math.pi * k / self.variation_period)))
+        x = self._walk + self.variation_step * (2 * self._u_var() - 1)
+        x = 2 * A - x if x > A else (-2 * A - x if x < -A else x)
+        self._walk = min(max(x, -A), A)
+        return self.delay + int(round(self._walk))
+
+    def _extra(self) -> int:
+        J = self.jitter
+        if J == 0:
+            return 0
+        if self.jitter_kind == 'uniform':
+            return min(int(self._u_jit() * (J + 1)), J)
+        while True:
+            x = 0.5 * J + 0.25 * J * self._u_jit()
+            if -0.5 <= x < J + 0.5:
+                return int(round(x))
+
+    def _is_lost(self) -> bool:
+        p = self.loss_probability
+        if p == 0:
+            return False
+        u = self._u_loss()
+        if not self.loss_burst_length:
+            return u < p
+        self._bad = (u >= self._to_good) if self._bad else (u < self._to_bad)
+        return self._bad
+
+    def push(self, value: np.ndarray) -> np.ndarray:
+        """Send the input of step k and return the output of step k."""
+        k = self.steps
+        value = np.asarray(value, float)
+        if self._out is None:
+            self._out = value.copy() if self.fill == 'first' else np.zeros_like(value)
+        mu = self.last_mu = self._mu(k)
+        extra = self._extra()
+        if self._is_lost():
+            self.lost += 1
+            self.last_arrival = None
+        else:
+            self.last_arrival = k + mu + extra
+            self._pending.setdefault(self.last_arrival, []).append((k, value.copy()))
+        newest, out = self._index, self._out
+        for j, v in self._pending.pop(k, ()):
+            if j < self._index:
+                self.reordered += 1
+            elif j > newest:
+                newest, out = j, v
+        if newest > self._index:
+            self._index, self._out = newest, out
+        elif self._index >= 0:
+            self.held += 1
+        self.last_index = self._index
+        self.last_delay = k - self._index if self._index >= 0 else mu
+        self.steps = k + 1
+        return self._out.copy()
+
+
+def delay_model_from_params(period_s: float, delay_ms: float, variation_ms: float = 0.0,
+                            variation_kind: str = 'none', variation_period_s: float = 1.0,
+                            jitter_ms: float = 0.0, loss_probability: float = 0.0,
+                            loss_burst_length: float = 0.0, initial_fill: str = 'first',
+                            seed: int = 0) -> DelayModel:
+    """Build a DelayModel from physical units (s, ms; samples = round(x/T)).
+    Raises ValueError naming the offending argument and its allowed range."""
+    _require(_is_real(period_s) and period_s > 0, 'period_s', 'a finite number > 0 (s)', period_s)
+    _require(_is_real(delay_ms) and delay_ms >= 0, 'delay_ms', 'a finite number >= 0 (ms)',
+             delay_ms)
+    _require(_is_real(variation_ms) and 0 <= variation_ms <= delay_ms, 'variation_ms',
+             f'in [0, delay_ms={delay_ms}] (ms)', variation_ms)
+    _require(variation_kind in VARIATION_KINDS, 'variation_kind',
+             f'one of {VARIATION_KINDS}', variation_kind)
+    _require(variation_kind != 'none' or variation_ms == 0, 'variation_kind',
+             "'sine' or 'random' when variation_ms > 0", variation_kind)
+    _require(_is_real(variation_period_s) and variation_period_s >= 2 * period_s,
+             'variation_period_s', f'a finite number >= 2*period_s = {2 * period_s:g} (s)',
+             variation_period_s)
+    _require(_is_real(jitter_ms) and jitter_ms >= 0, 'jitter_ms', 'a finite number >= 0 (ms)',
+             jitter_ms)
+    _require(_is_real(loss_probability) and 0 <= loss_probability < 1, 'loss_probability',
+             'in [0, 1)', loss_probability)
+    _require(initial_fill in FILLS, 'initial_fill', f'one of {FILLS}', initial_fill)
+    samples = lambda ms: int(round(ms * 1e-3 / period_s))  # noqa: E731
+    return DelayModel(samples(delay_ms), variation=samples(variation_ms),
+                      variation_kind=variation_kind,
+                      variation_period=max(2, int(round(variation_period_s / period_s))),
+                      jitter=samples(jitter_ms), loss_probability=loss_probability,
+                      loss_burst_length=loss_burst_length, fill=initial_fill, seed=seed)

@@ -13,15 +13,23 @@ The loop is passive while W + E_d ≥ 0. The standard controller chooses the sma
 scalar β ≥ 0 that restores it each sample:
     β(k) = −(W(k) + E_d(k−1)) / (T·‖F(k)‖²)  if W(k) + E_d(k−1) < 0, else 0,
 limited to β_max; v2 = v1d + β·F (the robot yields along the contact force).
+The optimal controller (the facility's method) uses a diagonal β ∈ R⁶ instead and keeps
+v2 as close as possible to the undelayed twist v1 while dissipating exactly the deficit
+D = −(W(k) + E_d(k−1)) > 0 (see `optimal_beta`):
+    min_β ‖v1d + β∘F − v1‖²  s.t.  T·Σ_i β_i F_i² = D,  0 ≤ β_i ≤ β_max,
+with β_i = 0 on axes where |F_i| ≤ force_epsilon. If β_max on every usable axis
+cannot dissipate D, it saturates there (like the standard mode).
+DESIGN.md writes v2 = v1d − β·Fc with Fc the wrench the mock-up exerts; here F = −Fc.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-PC_MODES = ('off', 'standard')
+PC_MODES = ('off', 'standard', 'optimal')
 
 
 @dataclass
@@ -64,6 +72,60 @@ class PassivityController:
                 beta, saturated = self.beta_max, True
                 self.saturations += 1
             self.dissipated += T * beta * norm2
+        elif self.mode == 'optimal' and deficit < 0:
+            force = wrench.tolist()
+            betas, saturated = optimal_beta(force, (v1_delayed - v1).tolist(), -deficit, T,
+                                            self.beta_max, self.force_epsilon)
+            self.saturations += saturated
+            self.dissipated += T * sum(b * f * f for b, f in zip(betas, force))
+            beta_vec = np.array(betas)
+            return PassivityOutput(v1_delayed + beta_vec * wrench, beta_vec, self.observed,
+                                   self.dissipated, saturated)
         command = v1_delayed + beta * wrench
         return PassivityOutput(command, np.full(6, beta), self.observed, self.dissipated,
                                saturated)
+
+
+def optimal_beta(force: Sequence[float], error: Sequence[float], energy: float,
+                 period: float, beta_max: float, force_epsilon: float
+                 ) -> tuple[list[float], bool]:
+    """Closed-form β = argmin ‖e + β∘F‖² s.t. T·Σ β_i F_i² = energy, 0 ≤ β_i ≤ β_max,
+    with e = v1d − v1 and β_i = 0 where |F_i| ≤ force_epsilon. Returns (β, saturated).
+
+    KKT (the problem is convex): β_i(μ) = clip(μ − a_i, 0, β_max), a_i = e_i/F_i, μ = λT/2.
+    g(μ) = Σ w_i β_i(μ), w_i = T·F_i², is piecewise linear and nondecreasing with
+    breakpoints a_i, a_i + β_max: walk them in order and solve g(μ) = energy on the
+    segment that crosses it. If energy ≥ β_max·Σ w_i, β = β_max on all usable axes.
+    """
+    beta = [0.0] * len(force)
+    if energy <= 0:
+        return beta, False
+    axes = [i for i, f in enumerate(force) if abs(f) > force_epsilon]
+    if not axes:
+        return beta, False            # no usable force: the energy stays pending
+    w = {i: period * force[i] * force[i] for i in axes}
+    capacity = beta_max * sum(w.values())
+    if energy >= capacity:
+        for i in axes:
+            beta[i] = beta_max
+        return beta, energy > capacity
+    a = {i: error[i] / force[i] for i in axes}
+    points = sorted([(a[i], w[i]) for i in axes] + [(a[i] + beta_max, -w[i]) for i in axes])
+    mu, g, slope = points[0][0], 0.0, 0.0
+    for b, dw in points:
+        g_b = g + slope * (b - mu)
+        if g_b >= energy and slope > 0:
+            mu += (energy - g) / slope
+            break
+        mu, g, slope = b, g_b, slope + dw
+    free_w = 0.0
+    for i in axes:
+        beta[i] = min(max(mu - a[i], 0.0), beta_max)
+        if 0.0 < beta[i] < beta_max:
+            free_w += w[i]
+    if free_w > 0:                    # remove the rounding residual on the free axes
+        delta = (energy - sum(w[i] * beta[i] for i in axes)) / free_w
+        for i in axes:
+            if 0.0 < beta[i] < beta_max:
+                beta[i] = min(max(beta[i] + delta, 0.0), beta_max)
+    return beta, False
