@@ -257,3 +257,17 @@ def delay_model_from_params(period_s: float, delay_ms: float, variation_ms: floa
                       variation_period=max(2, int(round(variation_period_s / period_s))),
                       jitter=samples(jitter_ms), loss_probability=loss_probability,
                       loss_burst_length=loss_burst_length, fill=initial_fill, seed=seed)
+
+
+def path_model(params: dict, prefix: str, seed: int) -> DelayModel:
+    """The DelayModel of one path from delay_channel's parameters (``prefix`` '' for the
+    command path, 'measurement_' for the measurement path)."""
+    try:
+        return delay_model_from_params(
+            params['control_period'], params[prefix + 'delay_ms'],
+            params[prefix + 'variation_ms'], params[prefix + 'variation_kind'],
+            params[prefix + 'variation_period'], params[prefix + 'jitter_ms'],
+            params[prefix + 'loss_probability'], params[prefix + 'loss_burst_length'],
+            params[prefix + 'initial_fill'], seed)
+    except ValueError as exc:
+        raise ValueError(f"delay_channel parameters ({prefix or 'command '}path): {exc}") from exc

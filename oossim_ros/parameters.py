@@ -103,6 +103,27 @@ def _b(name, default, description):
     return Spec(name, BOOL, bool(default), description)
 
 
+def _delay_path(prefix: str, what: str) -> list[Spec]:
+    """Parameters of one delay model (see delay_line.DelayModel)."""
+    return [
+        _d(prefix + 'delay_ms', 0.0, f'{what}: mean delay; mu = round(delay/T) samples',
+           0, 5000, 'ms'),
+        _d(prefix + 'variation_ms', 0.0, f'{what}: amplitude of the time-varying delay '
+           '(<= delay_ms)', 0, 5000, 'ms'),
+        _s(prefix + 'variation_kind', 'none', f'{what}: how the delay varies',
+           ['none', 'sine', 'random']),
+        _d(prefix + 'variation_period', 1.0, f'{what}: period of the variation', 1e-3, 1e5, 's'),
+        _d(prefix + 'jitter_ms', 0.0, f'{what}: per-message random extra delay, up to',
+           0, 5000, 'ms'),
+        _d(prefix + 'loss_probability', 0.0, f'{what}: probability a message is lost '
+           '(the receiver holds the last one)', 0, 0.99),
+        _d(prefix + 'loss_burst_length', 0.0, f'{what}: mean burst of losses '
+           '(0: independent)', 0, 1e4, 'messages'),
+        _s(prefix + 'initial_fill', 'first', f'{what}: output before the first arrival: '
+           'the first input or zeros', ['first', 'zero']),
+    ]
+
+
 CONTROL_PERIOD = _d('control_period', 0.001, 'sample time T of the loop', 1e-4, 0.1, 's')
 SEED = _i('seed', 0, 'seed of the random generators (noise, delay models)', 0, 2**31 - 1)
 GRAVITY = _v('gravity', [0.0, 0.0, -9.81], 'gravity vector in the world frame', -20, 20, 'm/s^2')
@@ -138,13 +159,15 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _v('initial_twist', [0.0] * 6,
            'initial twist: linear velocity (world) and angular velocity (world axes)',
            -100, 100),
+        _b('measurement_path', False, 'read the wrench from delay/wrench (set automatically '
+           'from delay_channel.measurement_path)'),
     ],
     'delay_channel': [
-        CONTROL_PERIOD, DIAG_PERIOD,
-        _d('delay_ms', 0.0, 'constant delay of the command path; mu = round(delay/T) samples',
-           0, 5000, 'ms'),
-        _s('initial_fill', 'first', 'output before mu samples arrived: the first input or zeros',
-           ['first', 'zero']),
+        CONTROL_PERIOD, SEED, DIAG_PERIOD,
+        *_delay_path('', 'command path (satellite -> robot)'),
+        _b('measurement_path', False, 'also delay the measurement path: relay ft_sensor/wrench '
+           'to delay/wrench, which satellite_dynamics then reads'),
+        *_delay_path('measurement_', 'measurement path (FT -> satellite)'),
     ],
     'tdpa': [
         CONTROL_PERIOD, DIAG_PERIOD,

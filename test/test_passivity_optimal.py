@@ -16,19 +16,22 @@ T, EPS = 1e-3, 1e-3
 
 
 def scipy_beta(F, e, D, bmax, rng):
-    """Ground truth by SLSQP (constraint scaled to 1, tiny axes fixed at 0): best
-    converged result over a uniform and a few random feasible starts."""
+    """Ground truth by SLSQP in x = β/β_max (constraint scaled to 1, tiny axes fixed at
+    0): best converged result over a uniform and a few random feasible starts (more
+    if none converged)."""
     usable = np.abs(F) > EPS
-    w = T * F ** 2 / D
-    starts = [np.where(usable, 1.0, 0.0)] + [rng.random(6) * usable for _ in range(3)]
+    G, w = bmax * F, T * bmax * F ** 2 / D
+    starts = [np.where(usable, 1.0, 0.0)] + [rng.random(6) * usable for _ in range(13)]
     best = np.inf
-    for x0 in starts:
+    for k, x0 in enumerate(starts):
+        if k >= 4 and np.isfinite(best):
+            break
         x0 = x0 / float(w @ x0)
-        if np.any(x0 > bmax):
+        if np.any(x0 > 1):
             continue
-        res = minimize(lambda x: float(np.sum((e + x * F) ** 2)), x0,
-                       jac=lambda x: 2 * F * (e + x * F), method='SLSQP',
-                       bounds=[(0, bmax if u else 0) for u in usable],
+        res = minimize(lambda x: float(np.sum((e + x * G) ** 2)), x0,
+                       jac=lambda x: 2 * G * (e + x * G), method='SLSQP',
+                       bounds=[(0, 1 if u else 0) for u in usable],
                        constraints=[{'type': 'eq', 'fun': lambda x: float(w @ x) - 1,
                                      'jac': lambda x: w}],
                        options={'ftol': 1e-16, 'maxiter': 1000})
@@ -90,7 +93,8 @@ def test_controller_dissipates_exactly_the_deficit():
     pc = PassivityController(T, 'optimal', beta_max=1e3)
     active = 0
     for _ in range(3000):
-        f, v1, v1d = rng.normal(size=6) * 20, rng.normal(size=6), rng.normal(size=6)
+        f, v1 = rng.normal(size=6) * 20, rng.normal(size=6)
+        v1d = v1 + rng.normal(size=6) * 0.1 - rng.choice([0.0, 0.01]) * f   # often active
         before = pc.observed + pc.dissipated + T * float(f @ (v1d - v1))
         out = pc.step(f, v1, v1d)
         assert not out.saturated
@@ -136,7 +140,8 @@ def test_standard_mode_unchanged():
     assert sats > 0
 
 
-def delayed_contact(mode: str, six_d: bool, delay_ms=20.0, k_wall=2e4, duration=3.0):
+def delayed_contact(mode: str, six_d: bool, beta_max: float, force_epsilon: float,
+                    delay_ms=20.0, k_wall=2e4, duration=3.0):
     """Satellite (100 kg, 0.05 m/s along x) rendered by an ideal plant through a delay,
     bouncing on a spring wall. 6-D: inclined wall, contact point off the COM (force and
     torque on several axes). Returns (energy-equivalent speeds after each contact,
@@ -145,7 +150,7 @@ def delayed_contact(mode: str, six_d: bool, delay_ms=20.0, k_wall=2e4, duration=
     sat = RigidBody(m, np.diag([6.0, 6.0, 6.0]), [0, 0, 0], [1, 0, 0, 0],
                     [v0, 0, 0, 0, 0, 0])
     line = DelayLine(delay_samples(delay_ms * 1e-3, T))
-    pc = PassivityController(T, mode, beta_max=10.0)
+    pc = PassivityController(T, mode, beta_max, force_epsilon)
     n = np.array([1.0, 0.6, -0.4]) / np.linalg.norm([1.0, 0.6, -0.4]) if six_d \
         else np.array([1.0, 0, 0])
     r_c = np.array([0.0, 0.15, 0.1]) if six_d else np.zeros(3)

@@ -1,9 +1,11 @@
-"""delay_channel: v1(k) -> v1(k-µ), µ = round(delay/T) samples."""
+"""delay_channel: the loop's latency. Command path v1(k) -> v1(k−µ(k)) with optional drift,
+jitter and loss (hold-last); optionally the measurement path ft_sensor/wrench ->
+delay/wrench likewise."""
 
-from geometry_msgs.msg import TwistStamped
+from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
 
 from .. import topics
-from ..delay_line import DelayLine, delay_samples
+from ..delay_line import path_model
 from . import messages
 from .runtime import run
 from .step_node import StepNode
@@ -13,15 +15,38 @@ class DelayChannelNode(StepNode):
     def __init__(self):
         super().__init__('delay_channel')
         p = self.p
-        self.line = DelayLine(delay_samples(p['delay_ms'] * 1e-3, p['control_period']),
-                              p['initial_fill'])
-        self.counters['delay_samples'] = self.line.samples
+        self.command = path_model(p, '', p['seed'])
+        self.measurement = path_model(p, 'measurement_', p['seed'] + 1) \
+            if p['measurement_path'] else None
         self.pub = self.output(topics.DELAY_TWIST, TwistStamped)
+        self.info_pub = self.output(topics.DELAY_INFO, Vector3Stamped)
         self.add_input(topics.SAT_TWIST, TwistStamped, topics.FRAME_WORLD, messages.twist_vec)
+        if self.measurement is not None:
+            # runs a half step ahead of the command path: the satellite needs the
+            # wrench of step k before it can publish its twist of step k
+            self.wrench_pub = self.output(topics.DELAY_WRENCH, WrenchStamped)
+            self.add_input(topics.FT_WRENCH, WrenchStamped, topics.FRAME_WORLD,
+                           messages.wrench_vec, group='measurement',
+                           compute=self.compute_measurement)
+
+    def compute_measurement(self, stamp, values):
+        out = self.measurement.push(values[topics.FT_WRENCH.name])
+        return [(self.wrench_pub, messages.wrench_msg(out, stamp, topics.FRAME_WORLD))]
 
     def compute(self, stamp, values):
-        out = self.line.push(values[topics.SAT_TWIST.name])
-        return [(self.pub, messages.twist_msg(out, stamp, topics.FRAME_WORLD))]
+        out = self.command.push(values[topics.SAT_TWIST.name])
+        T = self.p['control_period']
+        c, m = self.command, self.measurement
+        self.counters.update(command_lost=c.lost, command_held=c.held,
+                             command_reordered=c.reordered)
+        if m is not None:
+            self.counters.update(measurement_lost=m.lost, measurement_held=m.held,
+                                 measurement_reordered=m.reordered)
+        # info: x = effective command delay, y = effective measurement delay (s)
+        return [(self.pub, messages.twist_msg(out, stamp, topics.FRAME_WORLD)),
+                (self.info_pub, messages.vector3_msg(
+                    c.last_delay * T, (m.last_delay * T) if m is not None else 0.0, 0.0,
+                    stamp, topics.FRAME_WORLD))]
 
 
 def main():

@@ -19,10 +19,11 @@ class SatelliteDynamicsNode(StepNode):
         self.twist_pub = self.output(topics.SAT_TWIST, TwistStamped)
         self.pose_pub = self.output(topics.SAT_POSE, PoseStamped)
         self.energy_pub = self.output(topics.SAT_ENERGY, Vector3Stamped)
-        self.add_input(topics.FT_WRENCH, WrenchStamped, topics.FRAME_WORLD, messages.wrench_vec)
+        self.wrench_topic = topics.DELAY_WRENCH if p['measurement_path'] else topics.FT_WRENCH
+        self.add_input(self.wrench_topic, WrenchStamped, topics.FRAME_WORLD, messages.wrench_vec)
 
     def compute(self, stamp, values):
-        self.body.step_euler(values[topics.FT_WRENCH.name], self.p['control_period'])
+        self.body.step_euler(values[self.wrench_topic.name], self.p['control_period'])
         s = self.body.state
         # energy: x = stored kinetic energy H, y = integrator's observed energy,
         # z = energy its correction dissipated (the explicit Euler scheme has none).

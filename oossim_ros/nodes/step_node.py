@@ -3,6 +3,7 @@ per step, invalid inputs rejected and counted, duplicates answered from cache.""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
@@ -12,23 +13,35 @@ from ..stamp_sync import StampSync
 from . import messages
 from .runtime import OossimNode, qos_for
 
+Outputs = list[tuple[Any, Any]]   # (publisher, message) pairs of one step
+
+
+@dataclass
+class _Group:
+    """Inputs computed together: ``compute(stamp, {topic: value})`` -> outputs."""
+    compute: Callable[[int, dict[str, Any]], Outputs]
+    slots: list[str] = field(default_factory=list)
+    sync: StampSync | None = None
+    cached: Outputs = field(default_factory=list)
+
 
 class StepNode(OossimNode):
-    """Subclasses call ``add_input`` for each input and implement ``compute``."""
+    """Subclasses call ``add_input`` for each input and implement ``compute`` (or pass
+    their own compute per input group)."""
 
     def __init__(self, name: str):
         super().__init__(name)
-        self._inputs: list[str] = []
-        self._sync: StampSync | None = None
-        self._cached: list[tuple[Any, Any]] = []
+        self._groups: dict[str, _Group] = {}
 
     def add_input(self, topic: topics.Topic, msg_type, frame: str,
-                  convert: Callable[[Any], Any]) -> None:
+                  convert: Callable[[Any], Any], group: str = 'step',
+                  compute: Callable[[int, dict[str, Any]], Outputs] | None = None) -> None:
+        g = self._groups.setdefault(group, _Group(compute or self.compute))
         slot = topic.name
-        self._inputs.append(slot)
-        self._sync = StampSync(tuple(self._inputs))
+        g.slots.append(slot)
+        g.sync = StampSync(tuple(g.slots))
 
-        def on_message(msg, slot=slot):
+        def on_message(msg, slot=slot, g=g):
             if msg.header.frame_id != frame:
                 self.count(f'rejected_frame:{slot}')
                 return
@@ -37,31 +50,25 @@ class StepNode(OossimNode):
                        (value if isinstance(value, tuple) else (value,))):
                 self.count(f'rejected_invalid:{slot}')
                 return
-            ns = messages.stamp_ns(msg)
-            for stamp, values in self._sync.add(slot, ns, value):
+            for stamp, values in g.sync.add(slot, messages.stamp_ns(msg), value):
                 if not values:          # repeat of the last step: re-send its result
                     self.count('duplicates')
-                    self._send(self._cached)
-                    continue
-                self._cached = self.compute(stamp, values)
-                self._send(self._cached)
-                self.maybe_publish_diagnostics(stamp)
+                else:
+                    g.cached = g.compute(stamp, values)
+                    self.maybe_publish_diagnostics(stamp)
+                for pub, out in g.cached:
+                    pub.publish(out)
 
         self.create_subscription(msg_type, topic.name, on_message, qos_for(topic))
 
     def output(self, topic: topics.Topic, msg_type):
         return self.create_publisher(msg_type, topic.name, qos_for(topic))
 
-    @staticmethod
-    def _send(outputs) -> None:
-        for pub, msg in outputs:
-            pub.publish(msg)
-
-    def compute(self, stamp_ns: int, values: dict[str, Any]) -> list[tuple[Any, Any]]:
+    def compute(self, stamp_ns: int, values: dict[str, Any]) -> Outputs:
         raise NotImplementedError
 
     def on_shutdown(self) -> None:
-        if self._sync is not None:
-            self.counters['stale_inputs'] = self._sync.stale
-            if self._sync.last_stamp is not None:
-                self.maybe_publish_diagnostics(self._sync.last_stamp, force=True)
+        last = [g.sync.last_stamp for g in self._groups.values() if g.sync.last_stamp is not None]
+        self.counters['stale_inputs'] = sum(g.sync.stale for g in self._groups.values())
+        if last:
+            self.maybe_publish_diagnostics(max(last), force=True)

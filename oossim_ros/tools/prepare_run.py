@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..delay_line import path_model
 from ..parameters import NODE_PARAMETERS, ParameterError
 from ..run_config import compose, load_scenario, parse_set, to_ros_parameters
 
@@ -39,6 +40,17 @@ def overrides_from_args(a: argparse.Namespace) -> list[tuple[str, str, object]]:
     return out
 
 
+def check_consistency(params: dict) -> None:
+    """Constraints between parameters that per-parameter ranges cannot express."""
+    dc = params['delay_channel']
+    try:
+        path_model(dc, '', 0)
+        path_model(dc, 'measurement_', 0)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    params['satellite_dynamics']['measurement_path'] = dc['measurement_path']
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='prepare_run')
     ap.add_argument('--config-dir', required=True)
@@ -62,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         overrides += [('recorder', 'bag_dir', a.bag_dir), ('recorder', 'scenario', a.scenario),
                       ('recorder', 'run_parameters_file', a.output)]
         params = compose(load_scenario(scenario_file), overrides)
+        check_consistency(params)
     except ParameterError as exc:
         print(f'run_sim: error: {exc}', file=sys.stderr)
         return 2
