@@ -171,8 +171,9 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
     ],
     'tdpa': [
         CONTROL_PERIOD, DIAG_PERIOD,
-        _s('pc_mode', 'standard', 'passivity controller: off (observer only) or standard',
-           ['off', 'standard']),
+        _s('pc_mode', 'standard', 'passivity controller: off (observer only), standard '
+           '(scalar damper) or optimal (per-axis damping closest to the undelayed twist)',
+           ['off', 'standard', 'optimal']),
         _d('beta_max', 1.0, 'saturation of the damping beta', 0, 1e6, 'm/(N*s)'),
         _d('force_epsilon', 1e-3, 'below this |F| no damping is applied (energy kept pending)',
            0, 1e3, 'N'),

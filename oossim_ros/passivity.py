@@ -8,7 +8,7 @@ rendered body while the simulated satellite is credited T·F·v1, so the two-por
     ΔE(k) = T·F(k)ᵀ(v2(k) − v1(k)).
 Split v2 = v1d + Δv: the delay alone contributes the observed flow
     W(k) = Σ T·F(k)ᵀ(v1d(k) − v1(k))       (passivity observer)
-and the controller Δv = β·F contributes E_d(k) = Σ T·β(k)·‖F(k)‖² ≥ 0 (dissipated).
+and the controller Δv = β∘F contributes E_d(k) = Σ T·Σ_i β_i(k)·F_i(k)² ≥ 0 (dissipated).
 The loop is passive while W + E_d ≥ 0. The standard controller chooses the smallest
 scalar β ≥ 0 that restores it each sample:
     β(k) = −(W(k) + E_d(k−1)) / (T·‖F(k)‖²)  if W(k) + E_d(k−1) < 0, else 0,
@@ -76,7 +76,7 @@ class PassivityController:
             force = wrench.tolist()
             betas, saturated = optimal_beta(force, (v1_delayed - v1).tolist(), -deficit, T,
                                             self.beta_max, self.force_epsilon)
-            self.saturations += saturated
+            self.saturations += int(saturated)
             self.dissipated += T * sum(b * f * f for b, f in zip(betas, force))
             beta_vec = np.array(betas)
             return PassivityOutput(v1_delayed + beta_vec * wrench, beta_vec, self.observed,

@@ -30,7 +30,7 @@ def test_scenarios_compose(scenario):
 
 
 @pytest.mark.parametrize('item, message', [
-    ('tdpa.pc_mode=fancy', "'tdpa.pc_mode' = 'fancy' is not allowed; allowed: one of off | standard"),
+    ('tdpa.pc_mode=fancy', "'tdpa.pc_mode' = 'fancy' is not allowed; allowed: one of off | standard | optimal"),
     ('robot_plant.mockup_mass=-1', "'robot_plant.mockup_mass' = -1.0 is out of range"),
     ('satellite_dynamics.inertia=[1, 2]', "'satellite_dynamics.inertia' = [1, 2] has 2 values"),
     ('delay_channel.delay_ms=.nan', "'delay_channel.delay_ms' = nan is not finite"),

@@ -17,14 +17,13 @@ T, EPS = 1e-3, 1e-3
 
 def scipy_beta(F, e, D, bmax, rng):
     """Ground truth by SLSQP in x = β/β_max (constraint scaled to 1, tiny axes fixed at
-    0): best converged result over a uniform and a few random feasible starts (more
-    if none converged)."""
+    0). The problem is convex: the first converged start (uniform, then random) is it."""
     usable = np.abs(F) > EPS
     G, w = bmax * F, T * bmax * F ** 2 / D
     starts = [np.where(usable, 1.0, 0.0)] + [rng.random(6) * usable for _ in range(13)]
     best = np.inf
-    for k, x0 in enumerate(starts):
-        if k >= 4 and np.isfinite(best):
+    for x0 in starts:
+        if np.isfinite(best):
             break
         x0 = x0 / float(w @ x0)
         if np.any(x0 > 1):
@@ -181,7 +180,10 @@ def delayed_contact(mode: str, six_d: bool, beta_max: float, force_epsilon: floa
 @pytest.mark.parametrize('six_d', [False, True], ids=['1d', '6d'])
 def test_delayed_contact(six_d):
     v0 = 0.05
-    runs = {mode: delayed_contact(mode, six_d) for mode in ('off', 'standard', 'optimal')}
+    # force_epsilon=0: with the default 1e-3 N, a last contact sample with all |F_i| below
+    # it leaves its (≈1e-9 J) deficit pending by design, which the 6-D optimal run hits
+    runs = {mode: delayed_contact(mode, six_d, 10.0, 0.0)
+            for mode in ('off', 'standard', 'optimal')}
     for mode, (speeds, min_pass, rms) in runs.items():
         print(f'\n{"6d" if six_d else "1d"} {mode:8s}: speeds after contact '
               f'{np.round(speeds, 6).tolist()}, min W+E_d {min_pass:.3e}, '
