@@ -147,7 +147,9 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
     ],
     'satellite_dynamics': [
         CONTROL_PERIOD, DIAG_PERIOD,
-        _s('integrator', 'euler', 'time integration scheme of the free-floating body', ['euler']),
+        _s('integrator', 'euler', 'time integration of the free-floating body: euler '
+           '(explicit), passive (explicit + energy observer and damper), reference (accurate)',
+           ['euler', 'passive', 'reference']),
         _d('mass', 100.0, 'satellite mass m', 1e-3, 1e6, 'kg'),
         _v('inertia', [6.0, 0, 0, 0, 6.0, 0, 0, 0, 6.0],
            'inertia tensor I about the centre of mass, body frame, row-major 3x3',

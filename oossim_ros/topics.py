@@ -23,6 +23,7 @@ FT_WRENCH = Topic('ft_sensor/wrench', 'geometry_msgs/msg/WrenchStamped')
 SAT_TWIST = Topic('satellite/twist', 'geometry_msgs/msg/TwistStamped')
 SAT_POSE = Topic('satellite/pose', 'geometry_msgs/msg/PoseStamped')
 SAT_ENERGY = Topic('satellite/energy', 'geometry_msgs/msg/Vector3Stamped')
+SAT_DAMPING = Topic('satellite/damping', 'geometry_msgs/msg/Vector3Stamped')
 DELAY_TWIST = Topic('delay/twist', 'geometry_msgs/msg/TwistStamped')
 DELAY_WRENCH = Topic('delay/wrench', 'geometry_msgs/msg/WrenchStamped')
 DELAY_INFO = Topic('delay/effective', 'geometry_msgs/msg/Vector3Stamped')
@@ -39,10 +40,9 @@ DIAGNOSTICS = Topic('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 PARAMETERS = Topic('oossim/parameters', 'std_msgs/msg/String', latched=True)
 
 # Everything the recorder stores by default.
-ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_ENERGY, DELAY_TWIST, DELAY_INFO,
-       DELAY_WRENCH, TDPA_TWIST,
-       TDPA_ENERGY, TDPA_BETA, JOINT_STATES, TCP_POSE, TCP_TWIST, TCP_ACCEL, CONTACT_WRENCH,
-       CLOCK, DIAGNOSTICS, PARAMETERS]
+ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_ENERGY, SAT_DAMPING, DELAY_TWIST,
+       DELAY_INFO, DELAY_WRENCH, TDPA_TWIST, TDPA_ENERGY, TDPA_BETA, JOINT_STATES, TCP_POSE,
+       TCP_TWIST, TCP_ACCEL, CONTACT_WRENCH, CLOCK, DIAGNOSTICS, PARAMETERS]
 # Published exactly once per simulation step (lockstep).
 # (delay/wrench only exists when delay_channel.measurement_path is on)
 PER_STEP = [t for t in ALL if t not in (DIAGNOSTICS, PARAMETERS, DELAY_WRENCH)]

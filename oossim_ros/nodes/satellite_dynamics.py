@@ -15,24 +15,31 @@ class SatelliteDynamicsNode(StepNode):
         super().__init__('satellite_dynamics')
         p = self.p
         self.body = RigidBody(p['mass'], np.reshape(p['inertia'], (3, 3)),
-                              p['initial_position'], p['initial_orientation'], p['initial_twist'])
+                              p['initial_position'], p['initial_orientation'], p['initial_twist'],
+                              integrator=p['integrator'])
         self.twist_pub = self.output(topics.SAT_TWIST, TwistStamped)
         self.pose_pub = self.output(topics.SAT_POSE, PoseStamped)
         self.energy_pub = self.output(topics.SAT_ENERGY, Vector3Stamped)
+        self.damping_pub = self.output(topics.SAT_DAMPING, Vector3Stamped)
         self.wrench_topic = topics.DELAY_WRENCH if p['measurement_path'] else topics.FT_WRENCH
         self.add_input(self.wrench_topic, WrenchStamped, topics.FRAME_WORLD, messages.wrench_vec)
 
     def compute(self, stamp, values):
-        self.body.step_euler(values[self.wrench_topic.name], self.p['control_period'])
-        s = self.body.state
-        # energy: x = stored kinetic energy H, y = integrator's observed energy,
-        # z = energy its correction dissipated (the explicit Euler scheme has none).
+        b = self.body
+        b.step(values[self.wrench_topic.name], self.p['control_period'])
+        s = b.state
+        self.counters['guarded_corrections'] = b.guarded
+        # energy: x = stored kinetic energy H, y = integrator's observed energy E_obs,
+        # z = energy its correction dissipated; damping: x = β translation, y = β rotation
         return [(self.twist_pub, messages.twist_msg(self.body.twist_world(), stamp,
                                                     topics.FRAME_WORLD)),
                 (self.pose_pub, messages.pose_msg(s.position, s.orientation, stamp,
                                                   topics.FRAME_WORLD)),
-                (self.energy_pub, messages.vector3_msg(self.body.kinetic_energy(), 0.0, 0.0,
-                                                       stamp, topics.FRAME_SATELLITE))]
+                (self.energy_pub, messages.vector3_msg(b.kinetic_energy(), b.observed_energy,
+                                                       b.dissipated_energy, stamp,
+                                                       topics.FRAME_SATELLITE)),
+                (self.damping_pub, messages.vector3_msg(b.beta[0], b.beta[1], 0.0, stamp,
+                                                        topics.FRAME_SATELLITE))]
 
 
 def main():

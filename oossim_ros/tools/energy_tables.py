@@ -1,0 +1,55 @@
+"""Run the graph over a grid of delays × passivity-controller modes (and sample times ×
+integrators) and print the README's energy tables (Markdown) from the bags."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from .bag_metrics import run_metrics
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_graph(out: Path, *args: str) -> Path:
+    cmd = ['bash', str(ROOT / 'scripts' / 'run_sim.sh'), *args, '--out', str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ))
+    if r.returncode != 0:
+        raise SystemExit(f'run failed: {" ".join(cmd)}\n{r.stderr}')
+    return out
+
+
+def delay_table(out_dir: Path, delays: list[float], modes: list[str], duration: float) -> str:
+    lines = ['| delay (ms) | pc mode | energy ratio across the contact | min(W + E_d) (J) '
+             '| RMS ‖v2 − v1‖ (m/s) |', '|---|---|---|---|---|']
+    for d in delays:
+        for mode in modes:
+            bag = run_graph(out_dir / f'delay{d:g}-{mode}', '--delay-ms', f'{d:g}', '--pc', mode,
+                            '--duration', f'{duration:g}')
+            m = run_metrics(bag, 1e-3)
+            ratio = ', '.join(f'{r:.3f}' for r in m.energy_ratios) or 'no contact'
+            lines.append(f'| {d:g} | {mode} | {ratio} | {m.min_passivity:.3g} '
+                         f'| {m.rms_command_error:.2e} |')
+            print(lines[-1], file=sys.stderr, flush=True)
+    return '\n'.join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='energy_tables')
+    ap.add_argument('--out-dir', required=True, help='directory for the bags (must not exist)')
+    ap.add_argument('--delays', default='0,5,10,20,50')
+    ap.add_argument('--modes', default='off,standard,optimal')
+    ap.add_argument('--duration', type=float, default=1.2)
+    a = ap.parse_args(argv)
+    out = Path(a.out_dir)
+    out.mkdir(parents=True)
+    print(delay_table(out, [float(x) for x in a.delays.split(',')], a.modes.split(','),
+                      a.duration))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
