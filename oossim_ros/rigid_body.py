@@ -12,32 +12,33 @@ euler (`step_euler`, unchanged):
     ω(k+1) = ω(k) + T·I⁻¹·χ(k),  χ = τ_b − ω × I·ω  (Euler's equations, body frame)
     x(k+1) = x(k) + T·v(k+1),    q(k+1) = q(k) ⊗ exp(T·ω(k+1))
 
-Energy observer (all integrators; per port, translation and rotation kept separate so a
-surplus in one cannot hide energy generated in the other):
-    E_obs(k) = Σ_{j≤k} T·F(j)ᵀv(j) − (H(k) − H(0)),  H(k) = H(v(k)), v(k) rendered on [k−1, k]
-(rotation: T·τ_b(j)ᵀω(j)). The port term pairs F(k) with the displacement T·v(k) that
-ended at x(k), where F(k) was measured. For an environment with a convex potential U
-(springs, unilateral walls, constant fields) U(x(k−1)) − U(x(k)) ≥ F(k)ᵀ(x(k) − x(k−1)),
-so this term never over-states the energy delivered, and E_obs ≥ 0 implies
-H(k) + U(x(k)) ≤ H(0) + U(x(−1)): the coupled system cannot gain energy. The other
-pairing T·F(k)ᵀv(k+1) over-states it (Euler then looks dissipative, ΔH = port − ½T²fᵀf/m,
-while a sampled stiff contact gains energy), and pairing T·F(k)ᵀv(k) with H(k+1) sees no
-port energy for a body pushed from rest and would cancel every step.
+Energy observer (every integrator; translation and rotation are separate ports, so a
+surplus in one cannot hide energy created in the other):
+    E_obs(k) = Σ_{j≤k} T·F(j)ᵀv(j) − (H(k) − H(0)),   v(k): velocity rendered on [k−1, k]
+(rotation: T·τ_b(j)ᵀω(j), H = ½ωᵀIω). F(k), measured at x(k), is paired with the
+displacement T·v(k) that ended there. For an environment with a convex potential U
+(springs, unilateral walls, constant fields) U(x(k−1)) − U(x(k)) ≥ F(k)ᵀ(x(k) − x(k−1)):
+the term never over-states the energy delivered, so E_obs ≥ 0 gives
+H(k) + U(x(k)) ≤ H(0) + U(x(−1)), no energy gain of the coupled loop. Rejected: T·F(k)ᵀv(k+1)
+over-states it (Euler then looks dissipative, ΔH = port − ½T²fᵀf/m, yet a sampled stiff
+contact gains energy); T·F(k)ᵀv(k) against H(k+1) sees no port energy for a body pushed
+from rest, and the correction would cancel every step.
 
-passive: E_obs(k) is evaluated at the start of step k; if negative, the carried state is
-corrected before the Euler update (correcting only the command would let a tumbler's gain
-accumulate). The damper acts on the velocity component in the span S of the wrench
-samples bracketing the rendered interval, {f(k−1), f(k)} ({τ(k−1), τ(k)} for rotation):
-v_c = v − β·P_S v (P_S: M- resp. I-orthogonal projection), which is DESIGN's v − β'·F for
-a single direction. H(v_c) = H(v) − (1 − (1 − β)²)·H_S with H_S = H(P_S v) is solved
-exactly for H(v_c) = H(v) + E_obs: β = 1 − √(1 + E_obs/H_S), the root with the smaller
-correction; E_obs returns to 0 and the energy removed is exactly the deficit. If S is
-empty (|f| ≈ 0) or H_S < −E_obs the step is counted in `guarded` and the rest stays
-pending (negative). The gyroscopic part of the rotation update is internal (no port):
-ω_g = ω − T·I⁻¹(ω × Iω) gains ½T²·gᵀI⁻¹g exactly (ωᵀ(ω × Iω) = 0), even torque-free. Along
-χ it cannot be removed (ωᵀIχ = 0 for τ = 0; Cauchy-Schwarz bounds what a χ-damper
-removes below the gain), so ω_g is rescaled to H(ω) at once (a damper along ω), then
-T·I⁻¹τ_b is added and judged by the observer at the next step.
+passive: at the start of step k a negative E_obs(k) is removed from the carried state,
+before the Euler update (correcting only the command lets the error accumulate). The
+damper acts on the velocity component in S = span{f(k−1), f(k)}, the forces bracketing
+the rendered interval ({τ(k−1), τ(k)}, I-metric, for rotation): v_c = v − β·P_S v, i.e.
+DESIGN's v − β'·F for one direction. H(v_c) = H(v) − (1 − (1 − β)²)·H(P_S v) is solved
+exactly for H(v_c) = H(v) + E_obs: β = 1 − √(1 + E_obs/H(P_S v)), the root with the smaller
+correction, so E_obs returns to exactly 0. If S is empty (|f| ≈ 0) or H(P_S v) < −E_obs,
+the step counts as `guarded` and the rest stays pending. The gyroscopic part has no port:
+ω_g = ω − T·I⁻¹(ω × Iω) gains exactly ½T²·gᵀI⁻¹g (g = ω × Iω, ωᵀg = 0), torque-free too.
+A damper along χ cannot remove it (for τ = 0, ωᵀIχ = 0 and Cauchy-Schwarz bounds what it
+removes below the gain), so ω_g is rescaled to H(ω) at once (a damper along ω); T·I⁻¹τ_b
+is then added and judged at the next step. The motion rendered on [k−1, k] is judged at
+k, so the rendered energy may exceed the bound by one step's gain before it is removed.
+Price: like implicit Euler, passive dissipates ≈ (π/2)·ωT per spring contact (ω = √(k/m)), and
+loses ≈ (π²/16)·T/ε of a half-sine pulse's impulse (width ε), which Euler renders exactly.
 
 reference (ground truth): translation exact for the held force (p += T·f,
 x += T·v + ½T²·f/m); rotation RK4 on Euler's equations and q̇ = ½ q ⊗ (0, ω) with the

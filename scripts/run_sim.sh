@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Run one simulation of the OOS-SIM node graph and record it to a bag.
-#   scripts/run_sim.sh [--scenario NAME] [--duration S] [--delay-ms MS] [--pc MODE]
-#                      [--timing lockstep|realtime] [--rate HZ] [--seed N]
-#                      [--set node.param=value ...] [--out DIR]
+#   scripts/run_sim.sh [--scenario NAME] [--duration S] [--delay-ms MS]
+#                      [--pc off|standard|optimal] [--integrator euler|passive|reference]
+#                      [--delay-variation-ms MS] [--jitter-ms MS] [--loss P]
+#                      [--measurement-delay-ms MS] [--timing lockstep|realtime] [--rate HZ]
+#                      [--seed N] [--set node.param=value ...] [--out DIR]
 # Starts the six nodes as separate processes on a private ROS_DOMAIN_ID (via `ros2 run`
 # when a ros2 CLI is on PATH, else the same executables from lib/oossim_ros/), waits for
 # the simulated duration, stops them by PID and prints a summary; the last line of
@@ -13,13 +15,14 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 . "$here/venv.sh" || exit 1
 set -euo pipefail
 
-usage() { sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
 scenario=contact out="" prep_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
-    --duration|--delay-ms|--pc|--timing|--rate|--seed|--set)
+    --duration|--delay-ms|--pc|--integrator|--delay-variation-ms|--jitter-ms|--loss|\
+    --measurement-delay-ms|--timing|--rate|--seed|--set)
       [ $# -ge 2 ] || { echo "run_sim: error: $1 needs a value" >&2; exit 2; }
       prep_args+=("$1" "$2"); shift 2 ;;
     -h|--help) usage; exit 0 ;;

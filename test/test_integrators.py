@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from oossim_ros.ideal_loop import contact_run, tumbler_run
 from oossim_ros.rigid_body import RigidBody
 
 INTEGRATORS = ('euler', 'passive', 'reference')
@@ -69,28 +70,6 @@ def test_passive_pushed_from_rest_is_not_stalled():
     assert b.dissipated_energy < 1e-9 * b.kinetic_energy()
 
 
-def contact_run(integrator: str, T: float, k_wall: float, duration: float = 30.0,
-                twist=(0.05, 0, 0, 0, 0, 0)):
-    """100 kg body between two spring walls (x = ±0.1 m), ideal plant: F(k) measured at
-    x(k), v(k+1) rendered, x(k+1) = x(k) + T·v(k+1). Returns (KE after / KE before per
-    contact, min observed energy, body)."""
-    m = 100.0
-    b = RigidBody(m, np.eye(3), [0, 0, 0], [1, 0, 0, 0], twist, integrator=integrator)
-    ratios, before, inside, min_obs = [], 0.0, False, np.inf
-    for _ in range(int(round(duration / T))):
-        x = b.state.position[0]
-        f = -k_wall * (x - 0.1) if x > 0.1 else (-k_wall * (x + 0.1) if x < -0.1 else 0.0)
-        touching = f != 0.0
-        if touching and not inside:
-            before = b.kinetic_energy()          # motion that brought it to the wall
-        b.step(np.array([f, 0, 0, 0, 0, 0]), T)
-        if inside and not touching:
-            ratios.append(b.kinetic_energy() / before)   # first free-flight motion
-        inside = touching
-        min_obs = min(min_obs, b.observed_energy)
-    return np.array(ratios), min_obs, b
-
-
 @pytest.mark.parametrize('k_wall', [2e4, 1e5])
 def test_stiff_contact_euler_gains_passive_never(k_wall):
     """Euler gains energy at some bounces (phase-dependent, worst case growing with T);
@@ -116,19 +95,6 @@ def test_passive_damper_acts_along_the_contact_force():
     r, _, b = contact_run('passive', 1e-2, 1e5, duration=4.0, twist=(0.05, 0.03, -0.02, 0, 0, 0))
     assert len(r) == 1 and b.velocity[0] < 0
     np.testing.assert_allclose(b.velocity[1:], [0.03, -0.02], rtol=1e-12)
-
-
-def tumbler_run(integrator: str, T: float = 0.01, duration: float = 60.0):
-    b = RigidBody(1.0, np.diag([1.0, 2.0, 3.0]), [0, 0, 0], [1, 0, 0, 0],
-                  [0, 0, 0, 0.01, 1.0, 0.01], integrator=integrator)
-    h0, l0 = b.kinetic_energy(), b.angular_momentum_world()
-    h, l_err, obs = [], [], []
-    for _ in range(int(round(duration / T))):
-        b.step(np.zeros(6), T)
-        h.append(b.kinetic_energy() / h0 - 1.0)
-        l_err.append(np.linalg.norm(b.angular_momentum_world() - l0))
-        obs.append(b.observed_energy)
-    return np.array(h), np.array(l_err), np.array(obs), np.linalg.norm(l0)
 
 
 def test_torque_free_tumbler():

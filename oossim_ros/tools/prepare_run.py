@@ -28,6 +28,18 @@ def overrides_from_args(a: argparse.Namespace) -> list[tuple[str, str, object]]:
         out.append(('delay_channel', 'delay_ms', a.delay_ms))
     if a.pc is not None:
         out.append(('tdpa', 'pc_mode', a.pc))
+    if a.integrator is not None:
+        out.append(('satellite_dynamics', 'integrator', a.integrator))
+    if a.jitter_ms is not None:
+        out.append(('delay_channel', 'jitter_ms', a.jitter_ms))
+    if a.loss is not None:
+        out.append(('delay_channel', 'loss_probability', a.loss))
+    if a.delay_variation_ms is not None:
+        out += [('delay_channel', 'variation_ms', a.delay_variation_ms),
+                ('delay_channel', 'variation_kind', 'random' if a.delay_variation_ms else 'none')]
+    if a.measurement_delay_ms is not None:
+        out += [('delay_channel', 'measurement_path', True),
+                ('delay_channel', 'measurement_delay_ms', a.measurement_delay_ms)]
     if a.timing is not None:
         out.append(('robot_plant', 'timing', a.timing))
     if a.rate is not None:
@@ -58,6 +70,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--duration', type=float)
     ap.add_argument('--delay-ms', type=float)
     ap.add_argument('--pc')
+    ap.add_argument('--integrator')
+    ap.add_argument('--jitter-ms', type=float)
+    ap.add_argument('--loss', type=float)
+    ap.add_argument('--delay-variation-ms', type=float)
+    ap.add_argument('--measurement-delay-ms', type=float)
     ap.add_argument('--timing')
     ap.add_argument('--rate', type=float)
     ap.add_argument('--seed', type=int)
