@@ -42,7 +42,7 @@ python -m oossim_ros.tools.prepare_run --config-dir "$OOSSIM_ROOT/config" \
   --scenario "$scenario" --bag-dir "$out" --output "$params" "${prep_args[@]}" \
   || { rm -rf "$work"; exit 2; }
 
-export ROS_DOMAIN_ID="${OOSSIM_DOMAIN_ID:-$(( (RANDOM % 200) + 20 ))}"
+export ROS_DOMAIN_ID="${OOSSIM_DOMAIN_ID:-$(( (RANDOM % 99) + 1 ))}"   # tests use 100-199
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT=0
 mkdir -p "$work/logs"

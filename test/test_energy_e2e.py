@@ -13,14 +13,16 @@ from oossim_ros.tools.bag_metrics import run_metrics
 def delayed_runs(tmp_path_factory):
     out = {}
     base = tmp_path_factory.mktemp('delayed')
-    for mode in ('off', 'standard', 'optimal'):
-        bag = base / mode
+    for mode, integrator in (('off', 'euler'), ('standard', 'euler'), ('optimal', 'euler'),
+                             ('standard', 'passive')):
+        bag = base / f'{mode}-{integrator}'
         r = subprocess.run(['bash', str(ROOT / 'scripts/run_sim.sh'), '--delay-ms', '20',
-                            '--pc', mode, '--duration', '1.0', '--out', str(bag)],
+                            '--pc', mode, '--integrator', integrator, '--duration', '1.0',
+                            '--out', str(bag)],
                            capture_output=True, text=True, timeout=300,
                            env=dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())))
         assert r.returncode == 0, r.stderr
-        out[mode] = run_metrics(bag, 1e-3)
+        out[mode if integrator == 'euler' else f'{mode}+{integrator}'] = run_metrics(bag, 1e-3)
     return out
 
 
@@ -31,7 +33,7 @@ def test_without_controller_the_delay_creates_energy(delayed_runs):
     assert m.min_passivity < -0.01
 
 
-@pytest.mark.parametrize('mode', ['standard', 'optimal'])
+@pytest.mark.parametrize('mode', ['standard', 'optimal', 'standard+passive'])
 def test_controller_keeps_the_contact_passive(delayed_runs, mode):
     m = delayed_runs[mode]
     assert m.energy_ratios and all(r <= 1.0 for r in m.energy_ratios), m.energy_ratios
@@ -40,3 +42,29 @@ def test_controller_keeps_the_contact_passive(delayed_runs, mode):
 
 def test_optimal_commands_closer_to_the_undelayed_twist(delayed_runs):
     assert delayed_runs['optimal'].rms_command_error < delayed_runs['standard'].rms_command_error
+
+
+def test_delay_models_through_the_graph(tmp_path):
+    """Jitter, loss and a measurement-path delay: effective delays within their bounds,
+    losses counted, the loop still runs every step."""
+    import numpy as np
+    from bag_io import read_topics
+    bag = tmp_path / 'bag'
+    r = subprocess.run(['bash', str(ROOT / 'scripts/run_sim.sh'), '--delay-ms', '10',
+                        '--jitter-ms', '4', '--loss', '0.1', '--measurement-delay-ms', '3',
+                        '--duration', '0.5', '--out', str(bag)], capture_output=True, text=True,
+                       timeout=300, env=dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())))
+    assert r.returncode == 0, r.stderr
+    data = read_topics(bag)
+    eff = np.array([[m.vector.x, m.vector.y] for _, m, _ in data['/delay/effective']])
+    assert len(eff) == 501 and len(data['/delay/wrench']) == 501
+    assert eff[:, 0].min() >= 0.010 - 1e-12
+    assert eff[:, 1].min() == pytest.approx(0.003) and eff[:, 1].max() == pytest.approx(0.003)
+    assert eff[:, 0].max() > 0.014          # jitter and losses lengthen the delay
+    diag = [m for _, m, _ in data['/diagnostics'] if m.status[0].name == 'delay_channel'][-1]
+    counters = {kv.key: int(kv.value) for kv in diag.status[0].values}
+    assert 20 <= counters['command_lost'] <= 80        # 10 % of 500
+    # the satellite integrates the delayed wrench: stamps k carry the wrench of k − 3
+    raw = np.array([m.wrench.force.x for _, m, _ in data['/ft_sensor/wrench']])
+    delayed = np.array([m.wrench.force.x for _, m, _ in data['/delay/wrench']])
+    np.testing.assert_array_equal(delayed[3:], raw[:-3])

@@ -25,27 +25,24 @@ def valid(vec: np.ndarray) -> bool:
     return bool(np.all(np.isfinite(vec)) and np.all(np.abs(vec) < MAX_ABS))
 
 
+def _vec6(a, b) -> np.ndarray:
+    return np.array([a.x, a.y, a.z, b.x, b.y, b.z])
+
+
+def _set6(a, b, vec) -> None:
+    a.x, a.y, a.z, b.x, b.y, b.z = (float(x) for x in vec)
+
+
 def wrench_vec(msg: WrenchStamped) -> np.ndarray:
-    f, t = msg.wrench.force, msg.wrench.torque
-    return np.array([f.x, f.y, f.z, t.x, t.y, t.z])
+    return _vec6(msg.wrench.force, msg.wrench.torque)
 
 
 def twist_vec(msg: TwistStamped) -> np.ndarray:
-    v, w = msg.twist.linear, msg.twist.angular
-    return np.array([v.x, v.y, v.z, w.x, w.y, w.z])
+    return _vec6(msg.twist.linear, msg.twist.angular)
 
 
 def accel_vec(msg: AccelStamped) -> np.ndarray:
-    a, al = msg.accel.linear, msg.accel.angular
-    return np.array([a.x, a.y, a.z, al.x, al.y, al.z])
-
-
-def accel_msg(vec, ns: int, frame: str) -> AccelStamped:
-    m = AccelStamped()
-    set_stamp(m, ns, frame)
-    a, al = m.accel.linear, m.accel.angular
-    a.x, a.y, a.z, al.x, al.y, al.z = (float(x) for x in vec)
-    return m
+    return _vec6(msg.accel.linear, msg.accel.angular)
 
 
 def pose_vecs(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray]:
@@ -56,16 +53,21 @@ def pose_vecs(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray]:
 def wrench_msg(vec, ns: int, frame: str) -> WrenchStamped:
     m = WrenchStamped()
     set_stamp(m, ns, frame)
-    f, t = m.wrench.force, m.wrench.torque
-    f.x, f.y, f.z, t.x, t.y, t.z = (float(x) for x in vec)
+    _set6(m.wrench.force, m.wrench.torque, vec)
     return m
 
 
 def twist_msg(vec, ns: int, frame: str) -> TwistStamped:
     m = TwistStamped()
     set_stamp(m, ns, frame)
-    v, w = m.twist.linear, m.twist.angular
-    v.x, v.y, v.z, w.x, w.y, w.z = (float(x) for x in vec)
+    _set6(m.twist.linear, m.twist.angular, vec)
+    return m
+
+
+def accel_msg(vec, ns: int, frame: str) -> AccelStamped:
+    m = AccelStamped()
+    set_stamp(m, ns, frame)
+    _set6(m.accel.linear, m.accel.angular, vec)
     return m
 
 
