@@ -87,9 +87,12 @@ def test_lockstep_runs_are_deterministic(run_sim, contact_run):
     a, b = read_topics(contact_run.bag), read_topics(again.bag)
     for name in PER_STEP:
         assert [raw for _, _, raw in a[name]] == [raw for _, _, raw in b[name]], name
-    # diagnostics of several nodes interleave by arrival: compare them per node and stamp
+    # diagnostics of several nodes interleave by arrival: compare them per node and stamp;
+    # the plant's wall-clock status (status[1], '/timing') is the only part that may differ
     def diagnostics(data):
-        return sorted((m.status[0].name, stamp_ns(m), raw) for _, m, raw in data['/diagnostics'])
+        return sorted((m.status[0].name, stamp_ns(m), [(kv.key, kv.value) for kv in
+                                                        m.status[0].values])
+                      for _, m, _ in data['/diagnostics'])
     assert diagnostics(a) == diagnostics(b)
     other = run_sim('--duration', '0.05', '--seed', '4', name='other_seed')
     c = read_topics(other.bag)

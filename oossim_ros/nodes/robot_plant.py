@@ -158,8 +158,8 @@ class RobotPlantNode(OossimNode):
 
     def _rate_report(self) -> None:
         wall = time.monotonic() - self._start_wall if self.started else 0.0
-        self.counters['wall_time_ms'] = int(wall * 1000)
-        self.counters['steps_per_wall_second'] = int(self.k / wall) if wall > 0 else 0
+        self.timing['wall_time_ms'] = int(wall * 1000)
+        self.timing['steps_per_wall_second'] = int(self.k / wall) if wall > 0 else 0
 
     def _on_command(self, msg: TwistStamped):
         if msg.header.frame_id != topics.FRAME_WORLD:

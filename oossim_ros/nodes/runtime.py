@@ -49,6 +49,7 @@ class OossimNode(Node):
     def __init__(self, name: str):
         super().__init__(name, automatically_declare_parameters_from_overrides=False)
         self.counters: dict[str, int] = {}
+        self.timing: dict[str, int] = {}   # wall-clock figures: not part of the run's data
         self.p = self._declare(name)
         self._param_pub = self.create_publisher(String, topics.PARAMETERS.name, LATCHED_QOS)
         self._param_pub.publish(String(data=yaml.safe_dump(
@@ -98,6 +99,11 @@ class OossimNode(Node):
                                   message='ok' if not rejected else f'{rejected} inputs rejected')
         status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counters.items())]
         msg.status = [status]
+        if self.timing:
+            msg.status.append(DiagnosticStatus(
+                level=DiagnosticStatus.OK, name=f'{self.get_name()}/timing',
+                hardware_id='oossim_ros', message='wall-clock figures',
+                values=[KeyValue(key=k, value=str(v)) for k, v in sorted(self.timing.items())]))
         self._diag_pub.publish(msg)
 
 

@@ -43,7 +43,8 @@ def summarize(bag: Path) -> dict:
     return {'steps': max(steps - 1, 0), 'lockstep_retries': int(plant.get('lockstep_retries', 0)),
             'lockstep_misses': int(plant.get('lockstep_misses', 0)),
             'held_commands': int(plant.get('held_commands', 0)),
-            'steps_per_wall_second': int(plant.get('steps_per_wall_second', 0)),
+            'steps_per_wall_second': int(diag.get('robot_plant/timing', {}).get(
+                'steps_per_wall_second', 0)),
             'peak_contact_force': peak_force,
             'kinetic_energy_start': energy[0] if energy else float('nan'),
             'kinetic_energy_end': energy[-1] if energy else float('nan')}
