@@ -10,6 +10,8 @@ import time
 from pathlib import Path
 
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import String
 
 from .. import __version__, topics
 from ..bag_writer import BagWriter, default_qos
@@ -71,8 +73,6 @@ class RecorderNode(OossimNode):
         self.writer.write(channel, data, now, now)
         self.counters['messages'] += 1
         if node_parameters:
-            from rclpy.serialization import deserialize_message
-            from std_msgs.msg import String
             self.node_parameters.append(deserialize_message(data, String).data)
 
     def on_shutdown(self):

@@ -45,8 +45,6 @@ class RobotPlantNode(OossimNode):
         self.k = 0
         self.held = np.zeros(6)
         self.started = False
-        self.finished = False
-        self.exit_code = 0
         self._outputs = []
         self._sent_wall = 0.0
         self._retries = 0

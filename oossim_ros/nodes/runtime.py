@@ -50,6 +50,8 @@ class OossimNode(Node):
         super().__init__(name, automatically_declare_parameters_from_overrides=False)
         self.counters: dict[str, int] = {}
         self.timing: dict[str, int] = {}   # wall-clock figures: not part of the run's data
+        self.finished = False                # set to leave the spin loop (then exit_code)
+        self.exit_code = 0
         self.p = self._declare(name)
         self._param_pub = self.create_publisher(String, topics.PARAMETERS.name, LATCHED_QOS)
         self._param_pub.publish(String(data=yaml.safe_dump(
@@ -107,56 +109,37 @@ class OossimNode(Node):
         self._diag_pub.publish(msg)
 
 
-class _Stop(Exception):
-    pass
+def _make_executor(kind: str):
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    return rclpy.executors.SingleThreadedExecutor()
 
 
 def run(factory: Callable[[], OossimNode], executor: str | None = None) -> None:
-    """Create the node, spin it until SIGINT/SIGTERM or node.finished, exit cleanly.
-
-    A parameter error exits with status 2 and a message naming the parameter.
-    """
+    """Create the node, spin it until SIGINT/SIGTERM or ``node.finished``, exit cleanly
+    with ``node.exit_code``. A parameter error exits 2 with a message naming it.
+    ``OOSSIM_EXECUTOR=events|single`` chooses the executor (default events)."""
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {'signal': None}
-
-    def on_signal(signum, _frame):
-        stop['signal'] = signum
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    node = None
-    code = 0
+    stop: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, _frame: stop.append(signum))
+    signal.signal(signal.SIGTERM, lambda signum, _frame: stop.append(signum))
     try:
         try:
             node = factory()
         except (ParameterError, ValueError) as exc:
-            print(f'[{_node_name(factory)}] error: {exc}', file=sys.stderr, flush=True)
-            code = 2
-            return
-        kind = executor or os.environ.get('OOSSIM_EXECUTOR', 'events')
-        if kind == 'events':
-            from rclpy.experimental import EventsExecutor
-            ex = EventsExecutor()
-        else:
-            ex = rclpy.executors.SingleThreadedExecutor()
+            print(f'[{factory.__name__}] error: {exc}', file=sys.stderr, flush=True)
+            sys.exit(2)
+        ex = _make_executor(executor or os.environ.get('OOSSIM_EXECUTOR', 'events'))
         ex.add_node(node)
-        while stop['signal'] is None and not getattr(node, 'finished', False):
-            ex.spin_once(timeout_sec=0.05)
-        node.on_shutdown()
-    except KeyboardInterrupt:
-        if node is not None:
+        try:
+            while not stop and not node.finished:
+                ex.spin_once(timeout_sec=0.05)
+        finally:
             node.on_shutdown()
-    finally:
-        if node is not None:
             node.destroy_node()
+        sys.stdout.flush()
+        sys.exit(node.exit_code)
+    finally:
         if rclpy.ok():
             rclpy.shutdown()
-        sys.stdout.flush()
-        if code:
-            sys.exit(code)
-        code = getattr(node, 'exit_code', 0) if node is not None else 0
-    sys.exit(code)
-
-
-def _node_name(factory) -> str:
-    return getattr(factory, 'NAME', getattr(factory, '__name__', 'node'))
