@@ -30,6 +30,5 @@ robot_plant:
     mockup_com: [0.0, 0.0, -0.3]
     initial_position: [0.0, 0.0, 1.5]
     contact_enabled: false
-    push_wrench: [20.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-    push_start: 0.1
-    push_duration: 0.1
+    push_schedule: [0.1, 0.1, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    push_profile: constant

@@ -214,3 +214,23 @@ def test_quaternion_from_matrix_round_trip():
     q = rotation.exp(np.array([np.pi, 0, 0]))      # 180°: the trace <= 0 branch
     np.testing.assert_allclose(rotation.to_matrix(rotation.from_matrix(rotation.to_matrix(q))),
                                rotation.to_matrix(q), atol=1e-12)
+
+
+@pytest.mark.parametrize('profile', ['constant', 'half_sine'])
+@pytest.mark.parametrize('period', [1e-3, 4e-3, 1e-2])
+def test_push_schedule_delivers_the_exact_impulse(profile, period):
+    from oossim_ros.push_schedule import PushSchedule
+    s = PushSchedule([0.0123, 0.017, 0.0, 30.0, 0, 0, 0, -2.0], profile)
+    total = sum(s.mean_over(k * period, period) * period for k in range(int(0.1 / period)))
+    expected = np.array([0, 30.0, 0, 0, 0, -2.0]) * 0.017 * (1 if profile == 'constant'
+                                                             else 2 / np.pi)
+    np.testing.assert_allclose(total, expected, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(s.impulse(0), expected, rtol=1e-12)
+
+
+def test_push_schedule_rejects_bad_shapes():
+    from oossim_ros.push_schedule import PushSchedule
+    with pytest.raises(ValueError, match='groups of 8'):
+        PushSchedule([0.0] * 7)
+    with pytest.raises(ValueError, match='push_profile'):
+        PushSchedule([0.0] * 8, 'square')

@@ -73,3 +73,10 @@ def test_prepare_run_reports_bad_scenario(tmp_path, capsys):
 
 def test_validate_node_defaults():
     assert validate_node('tdpa', {})['pc_mode'] == 'standard'
+
+
+def test_prepare_run_checks_push_schedule_shape(tmp_path, capsys):
+    rc = prepare_run.main(['--config-dir', str(CONFIG), '--scenario', 'free_float', '--set',
+                           'robot_plant.push_schedule=[0.1, 0.1, 5.0]', '--bag-dir', 'b',
+                           '--output', str(tmp_path / 'p.yaml')])
+    assert rc == 2 and 'push_schedule needs groups of 8' in capsys.readouterr().err

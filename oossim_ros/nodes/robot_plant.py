@@ -15,6 +15,7 @@ from sensor_msgs.msg import JointState
 
 from .. import rotation, topics
 from ..carrier_plant import CarrierPlant
+from ..push_schedule import PushSchedule
 from . import messages
 from .runtime import OossimNode, run, qos_for
 
@@ -39,6 +40,8 @@ class RobotPlantNode(OossimNode):
         kw = {k: p[k] for k in PLANT_KEYS}
         kw['mockup_inertia'] = np.reshape(p['mockup_inertia'], (3, 3)).tolist()
         self.plant = CarrierPlant(**kw)
+        self.pushes = PushSchedule(p['push_schedule'], p['push_profile'])
+        self.push = np.zeros(6)
         self.plant.set_velocity(self._point_twist(np.asarray(p['initial_twist'])))
         self.period_ns = int(round(p['control_period'] * 1e9))
         self.total_steps = int(round(p['duration'] / p['control_period'])) or None
@@ -121,8 +124,9 @@ class RobotPlantNode(OossimNode):
                 messages.twist_msg(pl.tcp_twist(), ns, topics.FRAME_WORLD)),
                (self.pubs[topics.TCP_ACCEL.name],
                 messages.accel_msg(pl.tcp_acceleration(), ns, topics.FRAME_WORLD)),
-               (self.pubs[topics.CONTACT_WRENCH.name],
-                messages.wrench_msg(pl.contact_wrench_world(), ns, topics.FRAME_WORLD)),
+               (self.pubs[topics.CONTACT_WRENCH.name],   # ground truth: contacts + push
+                messages.wrench_msg(pl.contact_wrench_world() + self.push, ns,
+                                    topics.FRAME_WORLD)),
                (self.pubs[topics.FT_RAW.name],
                 messages.wrench_msg(pl.flange_wrench(), ns, topics.FRAME_SENSOR))]
         self._outputs = out
@@ -141,9 +145,9 @@ class RobotPlantNode(OossimNode):
 
     def _advance(self, cmd_com: np.ndarray):
         """Apply the command (COM twist, world) for one period and publish step k+1."""
-        t = self.k * self.p['control_period']
-        pushing = self.p['push_start'] <= t < self.p['push_start'] + self.p['push_duration']
-        self.plant.set_external_wrench(self.p['push_wrench'] if pushing else np.zeros(6))
+        T = self.p['control_period']
+        self.push = self.pushes.mean_over(self.k * T, T)
+        self.plant.set_external_wrench(self.push)
         self.plant.step(self._point_twist(cmd_com))
         self.held = cmd_com
         self.k += 1

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ..delay_line import path_model
 from ..parameters import NODE_PARAMETERS, ParameterError
+from ..push_schedule import PushSchedule
 from ..run_config import compose, load_scenario, parse_set, to_ros_parameters
 
 
@@ -61,6 +62,11 @@ def check_consistency(params: dict) -> None:
     except ValueError as exc:
         raise ParameterError(str(exc)) from None
     params['satellite_dynamics']['measurement_path'] = dc['measurement_path']
+    plant = params['robot_plant']
+    try:
+        PushSchedule(plant['push_schedule'], plant['push_profile'])
+    except ValueError as exc:
+        raise ParameterError(f'robot_plant.{exc}') from None
 
 
 def main(argv: list[str] | None = None) -> int:
