@@ -22,6 +22,8 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [f'{n} = {PACKAGE}.nodes.{n}:main' for n in NODES],
+        'console_scripts': [f'{n} = {PACKAGE}.nodes.{n}:main' for n in NODES] + [
+            f'analyze = {PACKAGE}.tools.analyze:main',
+            f'oossim-analyze = {PACKAGE}.tools.analyze:main'],
     },
 )

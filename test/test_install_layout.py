@@ -21,7 +21,7 @@ def ros2_run_lookup(package: str, executable: str) -> Path:
     raise LookupError(package)
 
 
-@pytest.mark.parametrize('node', NODES)
+@pytest.mark.parametrize('node', NODES + ['analyze'])
 def test_ros2_run_finds_every_node(node):
     assert ros2_run_lookup('oossim_ros', node).name == node
 

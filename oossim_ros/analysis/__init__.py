@@ -1,0 +1,1 @@
+"""Bag replay analysis: energy, passivity proof, contact events, fidelity, timing, SDR."""
