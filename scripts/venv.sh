@@ -7,6 +7,8 @@ OOSSIM_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export OOSSIM_ROOT
 _oossim_venv_setup() {
   local venv="${OOSSIM_VENV:-$OOSSIM_ROOT/.venv}" py="${OOSSIM_PYTHON:-python3}" h exe
+  # one setup at a time (parallel runs share the venv)
+  mkdir -p "$(dirname "$venv")" && exec 9>"$venv.lock" && flock 9 || return 1
   h="$(cat "$OOSSIM_ROOT/requirements.txt" "$OOSSIM_ROOT/constraints.txt" | sha256sum | cut -c1-16)"
   if [ ! -f "$venv/.deps-$h" ]; then
     echo "[venv] setting up $venv (first use or dependencies changed)" >&2
@@ -32,5 +34,6 @@ _oossim_venv_setup() {
     rm -f "$venv"/.pkg-* && touch "$venv/.pkg-$h" || return 1
   fi
   export AMENT_PREFIX_PATH="$venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+  exec 9>&-
 }
 _oossim_venv_setup || { echo "[venv] setup failed" >&2; return 1 2>/dev/null || exit 1; }

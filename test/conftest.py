@@ -12,8 +12,9 @@ _domains = itertools.count()
 
 
 def next_domain_id() -> int:
-    """A ROS_DOMAIN_ID of its own for every run (pid-based so parallel sessions differ)."""
-    return 100 + (os.getpid() * 7 + next(_domains)) % 100
+    """A ROS_DOMAIN_ID of its own for every run: 200-232 (run_sim.sh picks 1-99 by
+    default), pid-based so that parallel test sessions differ."""
+    return 200 + (os.getpid() * 7 + next(_domains)) % 33
 
 
 class SimRun:
