@@ -23,6 +23,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [f'{n} = {PACKAGE}.nodes.{n}:main' for n in NODES] + [
+            f'composed = {PACKAGE}.nodes.composed:main',
             f'analyze = {PACKAGE}.tools.analyze:main',
             f'oossim-analyze = {PACKAGE}.tools.analyze:main'],
     },

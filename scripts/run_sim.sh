@@ -4,11 +4,11 @@
 #                      [--pc off|standard|optimal] [--integrator euler|passive|reference]
 #                      [--delay-variation-ms MS] [--jitter-ms MS] [--loss P]
 #                      [--measurement-delay-ms MS] [--timing lockstep|realtime] [--rate HZ]
-#                      [--seed N] [--set node.param=value ...] [--out DIR]
+#                      [--seed N] [--set node.param=value ...] [--composed] [--out DIR]
 # Starts the six nodes as separate processes on a private ROS_DOMAIN_ID (via `ros2 run`
-# when a ros2 CLI is on PATH, else the same executables from lib/oossim_ros/), waits for
-# the simulated duration, stops them by PID and prints a summary; the last line of
-# stdout is the bag directory.
+# when a ros2 CLI is on PATH, else the same executables from lib/oossim_ros/; with
+# --composed all six in one process), waits for the simulated duration, stops them by
+# PID and prints a summary; the last line of stdout is the bag directory.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 # shellcheck source=venv.sh
@@ -16,11 +16,12 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 set -euo pipefail
 
 usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
-scenario=contact out="" prep_args=()
+scenario=contact out="" prep_args=() composed=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
+    --composed) composed=1; shift ;;
     --duration|--delay-ms|--pc|--integrator|--delay-variation-ms|--jitter-ms|--loss|\
     --measurement-delay-ms|--timing|--rate|--seed|--set)
       [ $# -ge 2 ] || { echo "run_sim: error: $1 needs a value" >&2; exit 2; }
@@ -72,22 +73,25 @@ stop_pids() {
   done
 }
 
-nodes_first=(recorder ft_sensor satellite_dynamics delay_channel tdpa)
+# the plant (or the composed process) ends the run; the others are stopped after it
+if [ "$composed" = 1 ]; then main_node=composed nodes_first=()
+else main_node=robot_plant nodes_first=(recorder ft_sensor satellite_dynamics delay_channel tdpa); fi
 cleanup() {
   trap - INT TERM EXIT
   local pids=()
-  for n in robot_plant tdpa delay_channel satellite_dynamics ft_sensor; do
+  for n in "$main_node" tdpa delay_channel satellite_dynamics ft_sensor; do
     [ -n "${pid_of[$n]:-}" ] && pids+=("${pid_of[$n]}")
   done
   [ ${#pids[@]} -gt 0 ] && stop_pids "${pids[@]}"
   [ -n "${pid_of[recorder]:-}" ] && stop_pids "${pid_of[recorder]}"
+  return 0
 }
 on_signal() { echo "run_sim: interrupted; stopping the graph" >&2; cleanup; finish 130; }
 
 status=0
 finish() {  # collect exit codes and logs, print the summary and the bag directory
   local code="${1:-0}" n rc
-  for n in "${nodes_first[@]}" robot_plant; do
+  for n in "${nodes_first[@]}" "$main_node"; do
     [ -n "${pid_of[$n]:-}" ] || continue
     rc=0; wait "${pid_of[$n]}" 2>/dev/null || rc=$?
     # 130/143: stopped by our own SIGINT/SIGTERM is a clean stop only with exit code 0
@@ -99,7 +103,7 @@ finish() {  # collect exit codes and logs, print the summary and the bag directo
   else
     echo "run_sim: error: no bag was written" >&2; code=1
   fi
-  for n in "${nodes_first[@]}" robot_plant; do
+  for n in "${nodes_first[@]}" "$main_node"; do
     [ -f "$work/logs/$n.log" ] && grep -h -E "error|Traceback" "$work/logs/$n.log" >&2 || true
   done
   rm -rf "$work"
@@ -109,10 +113,9 @@ finish() {  # collect exit codes and logs, print the summary and the bag directo
 trap on_signal INT TERM
 
 for n in "${nodes_first[@]}"; do start_node "$n"; done
-start_node robot_plant
+start_node "$main_node"
 # The plant exits by itself after the simulated duration (or with an error).
-plant_rc=0
-while kill -0 "${pid_of[robot_plant]}" 2>/dev/null; do
+while kill -0 "${pid_of[$main_node]}" 2>/dev/null; do
   for n in "${nodes_first[@]}"; do
     if ! kill -0 "${pid_of[$n]}" 2>/dev/null; then
       echo "run_sim: node $n died during the run" >&2; status=1; break 2

@@ -183,10 +183,10 @@ def test_sigint_stops_everything_and_leaves_a_readable_bag(tmp_path):
     proc = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '600',
                              '--out', str(bag)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=dict(os.environ, OOSSIM_DOMAIN_ID=str(domain)))
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not list(bag.glob('*.mcap')):
+    deadline = time.monotonic() + 90
+    # wait until the recorder has flushed a few hundred steps (the file grows per flush)
+    while time.monotonic() < deadline and sum(f.stat().st_size for f in bag.glob('*.mcap')) < 3e5:
         time.sleep(0.2)
-    time.sleep(3.0)                        # some hundreds of steps
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=30)
@@ -200,3 +200,14 @@ def test_sigint_stops_everything_and_leaves_a_readable_bag(tmp_path):
     # the loop's topics were all recorded up to the stop (within the last few steps)
     for name in PER_STEP:
         assert abs(len(data[name]) - n) <= 3, (name, len(data[name]), n)
+
+
+def test_composed_process_gives_the_same_results(run_sim, contact_run):
+    """All six nodes in one process: same topics, byte-identical data."""
+    composed = run_sim('--composed', '--duration', str(STEPS / 1000), '--seed', '3',
+                       name='composed')
+    assert composed.returncode == 0, composed.stderr
+    a, b = read_topics(contact_run.bag), read_topics(composed.bag)
+    assert set(a) == set(b)
+    for name in PER_STEP:
+        assert [raw for _, _, raw in a[name]] == [raw for _, _, raw in b[name]], name

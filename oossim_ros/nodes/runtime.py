@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import time
 from typing import Callable
 
 import rclpy
@@ -116,30 +117,48 @@ def _make_executor(kind: str):
     return rclpy.executors.SingleThreadedExecutor()
 
 
-def run(factory: Callable[[], OossimNode], executor: str | None = None) -> None:
-    """Create the node, spin it until SIGINT/SIGTERM or ``node.finished``, exit cleanly
-    with ``node.exit_code``. A parameter error exits 2 with a message naming it.
-    ``OOSSIM_EXECUTOR=events|single`` chooses the executor (default events)."""
+def _drain(ex, seconds: float = 0.2) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.01)
+
+
+def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> None:
+    """Create the nodes (one process, one executor), spin until SIGINT/SIGTERM or a node
+    sets ``finished``, then shut them down in reverse order (the recorder, created first,
+    closes last) and exit with the first non-zero ``exit_code``. A parameter error exits 2
+    with a message naming it. ``OOSSIM_EXECUTOR=events|single`` picks the executor."""
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop: list[int] = []
     signal.signal(signal.SIGINT, lambda signum, _frame: stop.append(signum))
     signal.signal(signal.SIGTERM, lambda signum, _frame: stop.append(signum))
+    nodes: list[OossimNode] = []
     try:
         try:
-            node = factory()
+            for factory in factories:
+                nodes.append(factory())
         except (ParameterError, ValueError) as exc:
             print(f'[{factory.__name__}] error: {exc}', file=sys.stderr, flush=True)
+            for node in reversed(nodes):
+                node.destroy_node()
             sys.exit(2)
         ex = _make_executor(executor or os.environ.get('OOSSIM_EXECUTOR', 'events'))
-        ex.add_node(node)
+        for node in nodes:
+            ex.add_node(node)
         try:
-            while not stop and not node.finished:
+            while not stop and not any(n.finished for n in nodes):
                 ex.spin_once(timeout_sec=0.05)
+            _drain(ex)                         # messages still in flight in this process
         finally:
-            node.on_shutdown()
-            node.destroy_node()
+            for node in reversed(nodes[1:]):
+                node.on_shutdown()
+            if len(nodes) > 1:
+                _drain(ex)                     # their last diagnostics reach the first node
+            nodes[0].on_shutdown()
+            for node in reversed(nodes):
+                node.destroy_node()
         sys.stdout.flush()
-        sys.exit(node.exit_code)
+        sys.exit(next((n.exit_code for n in nodes if n.exit_code), 0))
     finally:
         if rclpy.ok():
             rclpy.shutdown()
