@@ -35,6 +35,7 @@ TCP_POSE = Topic('robot/tcp_pose', 'geometry_msgs/msg/PoseStamped')
 TCP_TWIST = Topic('robot/tcp_twist', 'geometry_msgs/msg/TwistStamped')
 TCP_ACCEL = Topic('robot/tcp_accel', 'geometry_msgs/msg/AccelStamped')
 CONTACT_WRENCH = Topic('robot/contact_wrench', 'geometry_msgs/msg/WrenchStamped')
+ROBOT_STATUS = Topic('robot/status', 'diagnostic_msgs/msg/DiagnosticStatus', latched=True)
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 DIAGNOSTICS = Topic('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 PARAMETERS = Topic('oossim/parameters', 'std_msgs/msg/String', latched=True)
@@ -42,7 +43,7 @@ PARAMETERS = Topic('oossim/parameters', 'std_msgs/msg/String', latched=True)
 # Everything the recorder stores by default.
 ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_ENERGY, SAT_DAMPING, DELAY_TWIST,
        DELAY_INFO, DELAY_WRENCH, TDPA_TWIST, TDPA_ENERGY, TDPA_BETA, JOINT_STATES, TCP_POSE,
-       TCP_TWIST, TCP_ACCEL, CONTACT_WRENCH, CLOCK, DIAGNOSTICS, PARAMETERS]
+       TCP_TWIST, TCP_ACCEL, CONTACT_WRENCH, ROBOT_STATUS, CLOCK, DIAGNOSTICS, PARAMETERS]
 # Published exactly once per simulation step (lockstep).
 # (delay/wrench only exists when delay_channel.measurement_path is on)
-PER_STEP = [t for t in ALL if t not in (DIAGNOSTICS, PARAMETERS, DELAY_WRENCH)]
+PER_STEP = [t for t in ALL if t not in (DIAGNOSTICS, PARAMETERS, DELAY_WRENCH, ROBOT_STATUS)]

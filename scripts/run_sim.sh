@@ -4,7 +4,8 @@
 #                      [--pc off|standard|optimal] [--integrator euler|passive|reference]
 #                      [--delay-variation-ms MS] [--jitter-ms MS] [--loss P]
 #                      [--measurement-delay-ms MS] [--timing lockstep|realtime] [--rate HZ]
-#                      [--seed N] [--set node.param=value ...] [--composed] [--out DIR]
+#                      [--seed N] [--set node.param=value ...] [--composed]
+#                      [--restart-on-failure] [--out DIR]
 # Starts the six nodes as separate processes on a private ROS_DOMAIN_ID (via `ros2 run`
 # when a ros2 CLI is on PATH, else the same executables from lib/oossim_ros/; with
 # --composed all six in one process), waits for the simulated duration, stops them by
@@ -15,13 +16,14 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 . "$here/venv.sh" || exit 1
 set -euo pipefail
 
-usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
-scenario=contact out="" prep_args=() composed=0
+usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
+scenario=contact out="" prep_args=() composed=0 restart=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
     --composed) composed=1; shift ;;
+    --restart-on-failure) restart=1; shift ;;
     --duration|--delay-ms|--pc|--integrator|--delay-variation-ms|--jitter-ms|--loss|\
     --measurement-delay-ms|--timing|--rate|--seed|--set)
       [ $# -ge 2 ] || { echo "run_sim: error: $1 needs a value" >&2; exit 2; }
@@ -48,12 +50,12 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT=0
 mkdir -p "$work/logs"
 
-declare -A pid_of=()
+declare -A pid_of=() failed_rc=() restarts=()
 start_node() {  # start_node NAME: one node, its own process, log in $work/logs
   local name="$1" cmd
   if command -v ros2 >/dev/null 2>&1; then cmd=(ros2 run oossim_ros "$name")
   else cmd=("$VIRTUAL_ENV/lib/oossim_ros/$name"); fi
-  "${cmd[@]}" --ros-args --params-file "$params" >"$work/logs/$name.log" 2>&1 &
+  "${cmd[@]}" --ros-args --params-file "$params" >>"$work/logs/$name.log" 2>&1 &
   pid_of[$name]=$!
 }
 
@@ -92,8 +94,8 @@ status=0
 finish() {  # collect exit codes and logs, print the summary and the bag directory
   local code="${1:-0}" n rc
   for n in "${nodes_first[@]}" "$main_node"; do
-    [ -n "${pid_of[$n]:-}" ] || continue
-    rc=0; wait "${pid_of[$n]}" 2>/dev/null || rc=$?
+    [ -n "${pid_of[$n]:-}${failed_rc[$n]:-}" ] || continue
+    rc="${failed_rc[$n]:-0}"; [ "$rc" = 0 ] && { wait "${pid_of[$n]}" 2>/dev/null || rc=$?; }
     # 130/143: stopped by our own SIGINT/SIGTERM is a clean stop only with exit code 0
     if [ "$rc" != 0 ]; then echo "run_sim: node $n exited with status $rc (log: $out/logs/$n.log)" >&2; code=1; fi
   done
@@ -115,10 +117,21 @@ trap on_signal INT TERM
 for n in "${nodes_first[@]}"; do start_node "$n"; done
 start_node "$main_node"
 # The plant exits by itself after the simulated duration (or with an error).
+# A node that dies is reported; the plant's watchdog brings the mock-up to a protective
+# stop and the recorder keeps recording. --restart-on-failure starts it again.
 while kill -0 "${pid_of[$main_node]}" 2>/dev/null; do
   for n in "${nodes_first[@]}"; do
+    [ -n "${pid_of[$n]:-}" ] || continue
     if ! kill -0 "${pid_of[$n]}" 2>/dev/null; then
-      echo "run_sim: node $n died during the run" >&2; status=1; break 2
+      rc=0; wait "${pid_of[$n]}" 2>/dev/null || rc=$?
+      echo "run_sim: node $n died during the run (status $rc)" >&2; status=1
+      if [ "$restart" = 1 ] && [ "$n" != recorder ]; then
+        restarts[$n]=$(( ${restarts[$n]:-0} + 1 ))
+        echo "run_sim: restarting $n (restart ${restarts[$n]})" >&2
+        start_node "$n"
+      else
+        failed_rc[$n]=$rc; unset "pid_of[$n]"
+      fi
     fi
   done
   sleep 0.2

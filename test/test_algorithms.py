@@ -234,3 +234,39 @@ def test_push_schedule_rejects_bad_shapes():
         PushSchedule([0.0] * 7)
     with pytest.raises(ValueError, match='push_profile'):
         PushSchedule([0.0] * 8, 'square')
+
+
+LIMITS = dict(max_speed=0.5, max_angular_speed=1.0, max_acceleration=5.0,
+              max_angular_acceleration=10.0, max_contact_force=1000.0, stop_deceleration=0.5,
+              stop_angular_deceleration=1.0)
+
+
+@pytest.mark.parametrize('cmd, prev, force, cause', [
+    ([0.6, 0, 0, 0, 0, 0], [0.6, 0, 0, 0, 0, 0], 0, 'speed 0.6 m/s above the limit 0.5'),
+    ([0, 0, 0, 0, 1.5, 0], [0, 0, 0, 0, 1.5, 0], 0, 'angular speed 1.5 rad/s'),
+    ([0.01, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0], 0, 'acceleration 10 m/s^2 above'),
+    ([0, 0, 0, 0, 0, 0.02], [0, 0, 0, 0, 0, 0], 0, 'angular acceleration 20 rad/s^2'),
+    ([0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0], 1200.0, 'contact force 1200 N above'),
+    ([0.3, 0, 0, 0, 0.5, 0], [0.3, 0, 0, 0, 0.5, 0], 900.0, None),
+])
+def test_safety_limits_name_the_cause(cmd, prev, force, cause):
+    from oossim_ros.safety import SafetyLimits
+    got = SafetyLimits(**LIMITS).violation(np.array(cmd), np.array(prev), 1e-3,
+                                           np.array([0, force, 0, 0, 0, 0]))
+    assert (got is None) if cause is None else (cause in got), got
+
+
+def test_protective_stop_ramps_to_rest_with_bounded_deceleration():
+    from oossim_ros.safety import SafetyLimits
+    lim = SafetyLimits(**LIMITS)
+    v = np.array([0.03, -0.04, 0, 0, 0, 0.2])
+    history = [v]
+    for _ in range(400):
+        history.append(lim.ramp_to_rest(history[-1], 1e-3))
+    h = np.array(history)
+    dv = np.linalg.norm(np.diff(h[:, :3], axis=0), axis=1) / 1e-3
+    dw = np.linalg.norm(np.diff(h[:, 3:], axis=0), axis=1) / 1e-3
+    assert dv.max() <= 0.5 + 1e-9 and dw.max() <= 1.0 + 1e-9
+    np.testing.assert_allclose(h[100:, :3], 0, atol=1e-15)    # 0.05 m/s at 0.5 m/s²: 0.1 s
+    np.testing.assert_allclose(h[200:, 3:], 0, atol=1e-15)
+    np.testing.assert_allclose(h[50, :2] / np.linalg.norm(h[50, :2]), [0.6, -0.8])  # no turn

@@ -157,8 +157,9 @@ def _drift(bag: Any, params: dict, out: dict, ser: dict) -> None:
     sat, plant = params['satellite_dynamics'], params['robot_plant']
     period = control_period(params)
     topic = '/delay/wrench' if sat.get('measurement_path') else '/ft_sensor/wrench'
-    if not present(bag, topic):
-        raise MissingTopic([topic])
+    targets = [t for t in ('/satellite/pose', '/robot/tcp_pose') if not present(bag, t)]
+    if not present(bag, topic) or len(targets) == 2:
+        raise MissingTopic(([] if present(bag, topic) else [topic]) + targets)
     s, w = series(bag, topic)
     expected = np.arange(len(s), dtype=np.int64) * int(round(period * 1e9))
     gaps = int(np.count_nonzero(s != expected))

@@ -43,8 +43,8 @@ DURATIONS = (0.005, 0.017, 0.051)        # s, the paper's 5, 17, 51 ms
 PEAK_FORCE = 40.0                        # N, half-sine peak of the force pulses
 PEAK_TORQUE = 4.0                        # N·m, of the torque pulses
 FIRST_START = 0.2                        # s, first pulse (the loop has settled)
-SPACING = 0.2                            # s between pulse starts
-TAIL = 0.2                               # s simulated after the last pulse's start
+SPACING = 0.15                           # s between pulse starts
+TAIL = 0.15                              # s simulated after the last pulse's start
 AXIS_NAMES = ('fx', 'fy', 'fz', 'tx', 'ty', 'tz')
 KINDS = ('force', 'torque')
 
@@ -129,6 +129,8 @@ class PulseResult:
     sdr_robot: float
     sdr_satellite: float
     samples: tuple[int, int, int]   # (k0, ke, km)
+    robot_delta6: np.ndarray  # (6,) whole Δ COM twist of the robot (cross-coupling check)
+    satellite_delta6: np.ndarray   # (6,) whole Δv1
 
 
 @dataclass
@@ -217,7 +219,9 @@ class SdrResult:
             'pulses': [{'index': p.index, 'start': p.start, 'duration': p.duration,
                         'kind': p.kind, 'axis': p.axis, 'impulse': vec(p.impulse),
                         'ideal': vec(p.ideal), 'robot': vec(p.robot),
-                        'satellite': vec(p.satellite), 'sdr_robot': _finite(p.sdr_robot),
+                        'satellite': vec(p.satellite), 'robot_delta6': vec(p.robot_delta6),
+                        'satellite_delta6': vec(p.satellite_delta6),
+                        'sdr_robot': _finite(p.sdr_robot),
                         'sdr_satellite': _finite(p.sdr_satellite), 'samples': list(p.samples)}
                        for p in self.pulses],
             'ellipsoids': [{'duration': e.duration, 'kind': e.kind, 'matrix': e.matrix.tolist(),
@@ -250,6 +254,13 @@ class SdrResult:
                         label='satellite Δv1')
             ax.axhline(1.0, color='grey', lw=0.8, ls='--')
             ax.set_xscale('log')
+            ys = [p.sdr_robot for p in ps if math.isfinite(p.sdr_robot) and p.sdr_robot > 0]
+            if ys and max(ys) / min(ys) > 20:
+                ax.set_yscale('log')
+            ticks = sorted({p.duration * 1e3 for p in ps})
+            if ticks:
+                ax.set_xticks(ticks, [f'{t:g}' for t in ticks])
+                ax.minorticks_off()
             ax.set_xlabel('pulse duration ε (ms)')
             ax.set_ylabel('SDR')
             ax.set_title(f'{kind} pulses')
@@ -313,11 +324,12 @@ def compute_sdr(inp: SdrInputs) -> SdrResult:
         else:
             r = to_matrix(inp.sat_quat[k0])
             ideal = np.linalg.solve(r @ inp.inertia_body @ r.T, impulse[3:])
-        robot = (inp.robot_com_twist(km) - inp.robot_com_twist(k0))[part]
-        sat = (inp.sat_twist[ke] - inp.sat_twist[k0])[part]
+        robot6 = inp.robot_com_twist(km) - inp.robot_com_twist(k0)
+        sat6 = inp.sat_twist[ke] - inp.sat_twist[k0]
+        robot, sat = robot6[part], sat6[part]
         results.append(PulseResult(i, float(t0), float(eps), kind, _axis_label(w[part]),
                                    impulse, ideal, robot, sat, _ratio(ideal, robot),
-                                   _ratio(ideal, sat), (k0, ke, km)))
+                                   _ratio(ideal, sat), (k0, ke, km), robot6, sat6))
     ellipsoids: list[Ellipsoid] = []
     for eps in sorted({p.duration for p in results}):
         for kind in KINDS:

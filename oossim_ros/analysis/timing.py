@@ -115,7 +115,7 @@ def analyze_timing(bag: Any, params: dict[str, dict[str, Any]]) -> tuple[dict[st
         out['deadline_misses'] = dl
         if clock in rates and 'mean_hz' in rates[clock]:
             out['step_rate_hz'] = rates[clock]['mean_hz']
-    else:
+    elif diag:
         out['lockstep'] = {'steps': plant.get('steps'),
                            'retries': plant.get('lockstep_retries'),
                            'misses': plant.get('lockstep_misses'),

@@ -4,11 +4,16 @@ lockstep: publish the state of step k (and /clock), wait for the command stamped
 step, repeat; a missing command is re-requested by re-sending step k, and after
 ``lockstep_max_retries`` the step advances with the held command (counted).
 realtime: a wall-clock timer steps at 1/T with the last command received.
+Protective stop: no valid command for ``watchdog_timeout`` (a node died) or a safety
+limit crossed -> the mock-up is brought to rest with bounded deceleration, the cause is
+logged and published on ``robot/status``; after a stale-command stop a live command
+resumes the run, a safety stop is latched.
 """
 
 import time
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -16,6 +21,7 @@ from sensor_msgs.msg import JointState
 from .. import rotation, topics
 from ..carrier_plant import CarrierPlant
 from ..push_schedule import PushSchedule
+from ..safety import SafetyLimits
 from . import messages
 from .runtime import OossimNode, run, qos_for
 
@@ -41,17 +47,26 @@ class RobotPlantNode(OossimNode):
         kw['mockup_inertia'] = np.reshape(p['mockup_inertia'], (3, 3)).tolist()
         self.plant = CarrierPlant(**kw)
         self.pushes = PushSchedule(p['push_schedule'], p['push_profile'])
+        self.limits = SafetyLimits(**{k: p[k] for k in SafetyLimits.__dataclass_fields__})
+        self.stop_cause: str | None = None
+        self.stop_latched = False
+        self._stop_stamp = 0
+        self._stop_timer = None
+        self._last_command_wall = time.monotonic()
         self.push = np.zeros(6)
         self.plant.set_velocity(self._point_twist(np.asarray(p['initial_twist'])))
         self.period_ns = int(round(p['control_period'] * 1e9))
         self.total_steps = int(round(p['duration'] / p['control_period'])) or None
         self.k = 0
-        self.held = np.zeros(6)
+        self.held = np.asarray(p['initial_twist'], float)   # the command in force
         self.started = False
         self._outputs = []
         self._sent_wall = 0.0
         self._retries = 0
-        self.counters.update(steps=0, lockstep_retries=0, lockstep_misses=0, held_commands=0)
+        self.counters.update(steps=0, lockstep_retries=0, lockstep_misses=0, held_commands=0,
+                             protective_stops=0, resumes=0)
+        self.status_pub = self.create_publisher(DiagnosticStatus, topics.ROBOT_STATUS.name,
+                                                qos_for(topics.ROBOT_STATUS))
         pubs = {}
         for t, typ in ((topics.CLOCK, Clock), (topics.JOINT_STATES, JointState),
                        (topics.TCP_POSE, PoseStamped), (topics.TCP_TWIST, TwistStamped),
@@ -94,7 +109,8 @@ class RobotPlantNode(OossimNode):
             return
         self._timer.cancel()
         self.started = True
-        self._start_wall = time.monotonic()
+        self._start_wall = self._last_command_wall = time.monotonic()
+        self._publish_status()
         self._publish_state()
         if self.p['timing'] == 'lockstep':
             self._timer = self.create_timer(0.01, self._on_watchdog)
@@ -143,9 +159,53 @@ class RobotPlantNode(OossimNode):
         return com_to_point_twist(twist_com,
                                   rotation.to_matrix(quat) @ np.asarray(self.p['mockup_com']))
 
+    # --- protective stop ------------------------------------------------------------
+    def _publish_status(self):
+        st = DiagnosticStatus(name=self.get_name(), hardware_id='oossim_ros')
+        if self.stop_cause is None:
+            st.level, st.message = DiagnosticStatus.OK, 'running'
+        else:
+            st.level = DiagnosticStatus.ERROR
+            st.message = f'protective stop: {self.stop_cause}'
+        st.values = [KeyValue(key='step', value=str(self.k)),
+                     KeyValue(key='stamp_ns', value=str(self._stamp(self.k))),
+                     KeyValue(key='latched', value=str(self.stop_latched).lower())]
+        self.status_pub.publish(st)
+
+    def _protective_stop(self, cause: str, latched: bool):
+        self.stop_cause, self.stop_latched = cause, latched
+        self._stop_stamp = self._stamp(self.k)
+        self.count('protective_stops')
+        self.get_logger().error(f'protective stop at step {self.k}: {cause}')
+        self._publish_status()
+        if not latched:     # the loop is dead: the plant steps on its own clock
+            self._stop_timer = self.create_timer(self.p['control_period'], self._on_stop_tick)
+
+    def _resume(self):
+        self.get_logger().warning(f'commands are back at step {self.k}: resuming')
+        if self._stop_timer is not None:
+            self._stop_timer.cancel()
+            self.destroy_timer(self._stop_timer)
+            self._stop_timer = None
+        self.stop_cause = None
+        self.count('resumes')
+        self._last_command_wall = time.monotonic()
+        self._publish_status()
+        self._resend()
+
+    def _on_stop_tick(self):
+        if not self.finished:
+            self._advance(self.held)
+
     def _advance(self, cmd_com: np.ndarray):
         """Apply the command (COM twist, world) for one period and publish step k+1."""
         T = self.p['control_period']
+        if self.stop_cause is None:
+            cause = self.limits.violation(cmd_com, self.held, T, self.plant.contact_wrench_world())
+            if cause is not None:
+                self._protective_stop(f'safety limit: {cause}', latched=True)
+        if self.stop_cause is not None:
+            cmd_com = self.limits.ramp_to_rest(self.held, T)
         self.push = self.pushes.mean_over(self.k * T, T)
         self.plant.set_external_wrench(self.push)
         self.plant.step(self._point_twist(cmd_com))
@@ -174,6 +234,11 @@ class RobotPlantNode(OossimNode):
         ns = messages.stamp_ns(msg)
         if not self.started or self.finished:
             return
+        if self.stop_cause is not None and not self.stop_latched:
+            if ns >= self._stop_stamp:      # the loop is alive again
+                self._resume()
+            return
+        self._last_command_wall = time.monotonic()
         if self.p['timing'] == 'realtime':
             if self.latest_cmd is not None and ns <= self.latest_cmd[0]:
                 self.count('stale_commands')
@@ -187,8 +252,18 @@ class RobotPlantNode(OossimNode):
         else:
             self.count('rejected_future')
 
+    def _stale(self) -> bool:
+        """No valid command for watchdog_timeout: start the protective stop."""
+        if self.stop_cause is None and self.counters['steps'] > 0 and \
+                time.monotonic() - self._last_command_wall > self.p['watchdog_timeout']:
+            self._protective_stop(f"stale command: no valid {topics.TDPA_TWIST.name} for "
+                                  f"{self.p['watchdog_timeout']:g} s", latched=False)
+            return True
+        return self.stop_cause is not None and not self.stop_latched
+
     def _on_watchdog(self):
-        if self.finished or time.monotonic() - self._sent_wall < self.p['lockstep_timeout']:
+        if self.finished or self._stale() or \
+                time.monotonic() - self._sent_wall < self.p['lockstep_timeout']:
             return
         if self._retries < self.p['lockstep_max_retries']:
             self._retries += 1
@@ -201,7 +276,7 @@ class RobotPlantNode(OossimNode):
             self._advance(self.held)
 
     def _on_realtime_tick(self):
-        if self.finished:
+        if self.finished or self._stale():     # a stale stop steps on its own timer
             return
         expected = self._stamp(self.k)
         if self.latest_cmd is not None and self.latest_cmd[0] == expected:

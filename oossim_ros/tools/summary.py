@@ -43,6 +43,7 @@ def summarize(bag: Path) -> dict:
     return {'steps': max(steps - 1, 0), 'lockstep_retries': int(plant.get('lockstep_retries', 0)),
             'lockstep_misses': int(plant.get('lockstep_misses', 0)),
             'held_commands': int(plant.get('held_commands', 0)),
+            'protective_stops': int(plant.get('protective_stops', 0)),
             'steps_per_wall_second': int(diag.get('robot_plant/timing', {}).get(
                 'steps_per_wall_second', 0)),
             'peak_contact_force': peak_force,
@@ -56,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"steps: {s['steps']}  lockstep retries: {s['lockstep_retries']}  "
           f"misses: {s['lockstep_misses']}  held commands: {s['held_commands']}  "
           f"({s['steps_per_wall_second']} steps per wall second)")
+    if s['protective_stops']:
+        print(f"protective stops: {s['protective_stops']} (see robot/status and the plant log)")
     print(f"peak contact force: {s['peak_contact_force']:.2f} N")
     print(f"satellite kinetic energy: start {s['kinetic_energy_start']:.6f} J, "
           f"end {s['kinetic_energy_end']:.6f} J")

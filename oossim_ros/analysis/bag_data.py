@@ -1,0 +1,950 @@
+"""Fast, vectorised reading of the project's rosbag2 MCAP bags into numpy arrays.
+
+``read_bag(path)`` parses the MCAP file(s) at record level (no Python object per message):
+
+* a sequential walk over the top-level records (magic, then ``opcode u8, length u64,
+  content``) collects Schema, Channel, Chunk, Message Index and Metadata records; it needs
+  no summary, so a footer-less file (recorder SIGKILLed) reads up to its last complete record;
+* each chunk is decompressed (zstd / lz4 / none); the message indexes that follow it give the
+  message record offsets; whatever they do not cover (schemas and channels written inside
+  the chunk, messages of a missing or cut-off index) is found by scanning the gaps;
+* for the fixed-layout types (:data:`FIXED_LAYOUT`) the records of one channel in one chunk
+  are gathered in one numpy fancy-indexing step through a structured dtype laid over the
+  chunk buffer (record header, CDR encapsulation, ``header.stamp``, ``frame_id``, float64s).
+  That needs every message of the topic to have the same size and frame_id (true for this
+  project); otherwise that chunk of the topic is decoded message by message (a note says so).
+
+Other types (JointState, DiagnosticArray, String, ...) keep only their log times (and header
+stamps, if the header is the first field); :meth:`BagData.messages` decodes them on demand
+with ``mcap_ros2`` (re-reading only the chunks that hold the topic).
+
+Arrays are sorted by log time (stable: ties keep the recorded order) and read-only (they are
+the cached data; ``.copy()`` them to modify in place).  Topic names may be given with or
+without the leading ``/`` (``'ft_sensor/wrench'`` finds ``'/ft_sensor/wrench'``).
+
+No ROS imports (``mcap_ros2`` only for :meth:`BagData.messages`).
+"""
+
+from __future__ import annotations
+
+import mmap
+import re
+import struct
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ['BagData', 'BagError', 'FIXED_LAYOUT', 'read_bag']
+
+MAGIC = b'\x89MCAP0\r\n'
+
+# MCAP opcodes
+_HEADER, _FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX = 1, 2, 3, 4, 5, 6, 7
+_METADATA, _DATA_END = 0x0C, 0x0F
+
+_REC = struct.Struct('<BQ')          # opcode, record length
+_U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
+_CHUNK_HEAD = struct.Struct('<QQQI')  # message start/end time, uncompressed size, crc
+_MSG_HEAD = 9 + 2 + 4 + 8 + 8        # record header + channel, sequence, log/publish time
+_LOG_AT = 9 + 2 + 4                   # log_time offset within a message record
+_NS = 1_000_000_000
+_CDR_LE, _CDR_BE = b'\x00\x01', b'\x00\x00'
+
+# type -> column names of values(); the CDR holds the float64s in this order except where
+# _REORDER says otherwise.
+FIXED_LAYOUT: dict[str, tuple[str, ...]] = {
+    'geometry_msgs/msg/WrenchStamped': ('fx', 'fy', 'fz', 'tx', 'ty', 'tz'),
+    'geometry_msgs/msg/TwistStamped': ('vx', 'vy', 'vz', 'wx', 'wy', 'wz'),
+    'geometry_msgs/msg/AccelStamped': ('ax', 'ay', 'az', 'alpha_x', 'alpha_y', 'alpha_z'),
+    'geometry_msgs/msg/Vector3Stamped': ('x', 'y', 'z'),
+    'geometry_msgs/msg/PoseStamped': ('x', 'y', 'z', 'qw', 'qx', 'qy', 'qz'),
+    'rosgraph_msgs/msg/Clock': (),
+}
+_REORDER = {'geometry_msgs/msg/PoseStamped': [0, 1, 2, 6, 3, 4, 5]}  # CDR: x y z qx qy qz qw
+_NO_HEADER = frozenset({'rosgraph_msgs/msg/Clock'})  # clock: builtin_interfaces/Time first
+
+
+class BagError(Exception):
+    """A path that is not a readable bag (missing, no .mcap, not an MCAP file)."""
+
+
+class _ChunkError(Exception):
+    """A chunk that cannot be decompressed or parsed."""
+
+
+# ---------------------------------------------------------------------------------------------
+# small helpers
+def _type_name(name: str) -> str:
+    """``pkg/Type`` -> ``pkg/msg/Type``; other names unchanged."""
+    parts = name.split('/')
+    return f'{parts[0]}/msg/{parts[1]}' if len(parts) == 2 else name
+
+
+def _string(buf, pos: int, end: int) -> tuple[str, int]:
+    (n,) = _U32.unpack_from(buf, pos)
+    if pos + 4 + n > end:
+        raise ValueError('string runs past its record')
+    return bytes(buf[pos + 4:pos + 4 + n]).decode('utf-8', 'replace'), pos + 4 + n
+
+
+def _string_map(buf, pos: int, end: int) -> dict[str, str]:
+    (n,) = _U32.unpack_from(buf, pos)
+    pos += 4
+    stop = pos + n
+    if stop > end:
+        raise ValueError('map runs past its record')
+    out = {}
+    while pos < stop:
+        k, pos = _string(buf, pos, stop)
+        v, pos = _string(buf, pos, stop)
+        out[k] = v
+    return out
+
+
+def _header_first(schema_text: str) -> bool:
+    """Whether the first field of a ros2msg definition is a std_msgs/Header."""
+    own = schema_text.split('\n' + '=' * 80, 1)[0]
+    for line in own.splitlines():
+        line = line.split('#', 1)[0].strip()
+        if not line:
+            continue
+        tokens = line.split()
+        if len(tokens) >= 2 and '=' in tokens[1]:
+            continue  # a constant
+        return tokens[0] in ('Header', 'std_msgs/Header', 'std_msgs/msg/Header')
+    return False
+
+
+_zstd_decompress = None
+
+
+def _zstd(data, size: int) -> bytes:
+    global _zstd_decompress
+    if _zstd_decompress is None:
+        try:
+            import zstandard
+            dctx = zstandard.ZstdDecompressor()
+
+            def _zstd_decompress(d, n):
+                return dctx.decompress(d, max_output_size=n)
+        except ImportError:
+            try:
+                from compression import zstd as z  # Python >= 3.14
+            except ImportError:
+                try:
+                    from backports import zstd as z
+                except ImportError:
+                    raise _ChunkError('zstd chunk, but neither zstandard nor backports.zstd '
+                                      'is installed') from None
+
+            def _zstd_decompress(d, n):
+                return z.decompress(d)
+    return _zstd_decompress(data, size)
+
+
+def _decompress(compression: str, data, size: int) -> bytes:
+    try:
+        if compression in ('', 'none'):
+            return bytes(data)
+        if compression == 'zstd':
+            out = _zstd(data, size)
+        elif compression == 'lz4':
+            import lz4.frame
+            out = lz4.frame.decompress(data)
+        else:
+            raise _ChunkError(f'unsupported compression {compression!r}')
+    except _ChunkError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any codec error makes the chunk unreadable
+        raise _ChunkError(f'{compression} decompression failed: {exc}') from None
+    if len(out) != size:
+        raise _ChunkError(f'decompressed to {len(out)} bytes, header says {size}')
+    return out
+
+
+def _align8(n: int) -> int:
+    return (n + 7) & ~7
+
+
+def _records_view(buf: np.ndarray, dtype: np.dtype) -> np.ndarray:
+    """Every byte position of ``buf`` as the start of one ``dtype`` element (stride 1)."""
+    n = len(buf) - dtype.itemsize + 1
+    if n <= 0:
+        return np.empty(0, dtype)
+    return np.ndarray((n,), dtype=dtype, buffer=buf, offset=0, strides=(1,))
+
+
+_INDEX_DT = np.dtype({'names': ['op', 'len', 'chan'], 'formats': ['u1', '<u8', '<u2'],
+                      'offsets': [0, 1, 9], 'itemsize': 11})
+_LOG_DT = np.dtype({'names': ['log'], 'formats': ['<u8'], 'offsets': [_LOG_AT],
+                    'itemsize': _LOG_AT + 8})
+_STAMP_DT = np.dtype({'names': ['log', 'e0', 'e1', 'sec', 'nsec'],
+                      'formats': ['<u8', 'u1', 'u1', '<i4', '<u4'],
+                      'offsets': [_LOG_AT, _MSG_HEAD, _MSG_HEAD + 1, _MSG_HEAD + 4,
+                                  _MSG_HEAD + 8], 'itemsize': _MSG_HEAD + 12})
+
+
+def _fixed_dtype(n_values: int, header: bool, slen: int, reclen: int) -> np.dtype:
+    """Structured view of one whole message record of a fixed-layout type."""
+    base = _MSG_HEAD + 4  # CDR alignment is relative to the byte after the encapsulation
+    names = ['log', 'e0', 'e1', 'sec', 'nsec']
+    formats: list[Any] = ['<u8', 'u1', 'u1', '<i4', '<u4']
+    offsets = [_LOG_AT, _MSG_HEAD, _MSG_HEAD + 1, base, base + 4]
+    vals = base + 8
+    if header:
+        names.append('slen')
+        formats.append('<u4')
+        offsets.append(base + 8)
+        if slen:
+            names.append('frame')
+            formats.append(('u1', (slen,)))
+            offsets.append(base + 12)
+        vals = base + _align8(12 + slen)
+    if n_values:
+        names.append('v')
+        formats.append(('<f8', (n_values,)))
+        offsets.append(vals)
+    return np.dtype({'names': names, 'formats': formats, 'offsets': offsets,
+                     'itemsize': 9 + reclen})
+
+
+def _decode_header(raw, d0: int, d1: int, header: bool):
+    """(endian, sec, nanosec, frame_id, offset of the next 8-aligned field) of one CDR message."""
+    enc = bytes(raw[d0:d0 + 2])
+    if enc == _CDR_LE:
+        e = '<'
+    elif enc == _CDR_BE:
+        e = '>'
+    else:
+        raise ValueError(f'unsupported CDR encapsulation {enc.hex()}')
+    base = d0 + 4
+    if base + 8 > d1:
+        raise ValueError('message too short')
+    sec, nsec = struct.unpack_from(e + 'iI', raw, base)
+    if not header:
+        return e, sec, nsec, '', base + 8
+    if base + 12 > d1:
+        raise ValueError('message too short')
+    (slen,) = struct.unpack_from(e + 'I', raw, base + 8)
+    if base + 12 + slen > d1:
+        raise ValueError('frame_id runs past the message')
+    frame = bytes(raw[base + 12:base + 12 + slen]).split(b'\x00', 1)[0]
+    return e, sec, nsec, frame.decode('utf-8', 'replace'), base + _align8(12 + slen)
+
+
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class _Chunk:
+    rec_off: int          # file offset of the chunk record
+    start: int            # message_start_time
+    end: int              # message_end_time
+    size: int             # uncompressed size
+    crc: int
+    compression: str
+    data_off: int         # file offset of the (compressed) records
+    data_len: int
+    indexes: list = field(default_factory=list)   # (file offset, length) of Message Index records
+
+
+@dataclass
+class _Channel:
+    id: int
+    topic: str
+    type: str
+    encoding: str
+    schema_id: int
+
+
+@dataclass
+class _Acc:
+    """Per-topic accumulator while reading."""
+    type: str
+    fixed: bool
+    header: bool
+    log: list = field(default_factory=list)
+    stamp: list = field(default_factory=list)
+    values: list = field(default_factory=list)
+    first: tuple | None = None     # (log time, frame_id) of the earliest message seen
+    slow: int = 0                  # messages decoded one by one
+    slow_frames: set = field(default_factory=set)
+    slow_sizes: set = field(default_factory=set)
+    bad: int = 0                   # messages that could not be decoded
+    bad_reason: str = ''
+
+    def see_first(self, log: int, frame: str) -> None:
+        if self.first is None or log < self.first[0]:
+            self.first = (log, frame)
+
+
+class _McapFile:
+    """One .mcap file: record-level structure and the decoding pass."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.schemas: dict[int, tuple[str, str, bytes]] = {}   # id -> (name, encoding, data)
+        self.channels: dict[int, _Channel] = {}
+        self.chunks: list[_Chunk] = []
+        self.loose: list[tuple[int, int]] = []   # (channel id, file offset) of top-level messages
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.notes: list[str] = []
+        self.truncated = False
+        self.chunks_of: dict[int, set[int]] = {}   # channel id -> chunk numbers (-1: loose)
+        self._header_of: dict[int, bool] = {}
+        self.unknown_channel_msgs = 0
+
+    # -- structure --------------------------------------------------------------------------
+    def open(self) -> mmap.mmap:
+        try:
+            with open(self.path, 'rb') as f:
+                size = f.seek(0, 2)
+                if size == 0:
+                    raise BagError(f'{self.path} is empty, not an MCAP file')
+                mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        except OSError as exc:
+            raise BagError(f'cannot read {self.path}: {exc.strerror or exc}') from None
+        if mm[:8] != MAGIC:
+            mm.close()
+            raise BagError(f'{self.path} is not an MCAP file (it does not start with the '
+                           'MCAP magic bytes)')
+        return mm
+
+    def scan(self, mm: mmap.mmap) -> None:
+        """Walk the top-level records; no summary needed."""
+        size = len(mm)
+        pos = 8
+        prev = None
+        saw_data_end = saw_footer = False
+        tail = 0
+        while pos < size:
+            if pos + 9 > size:
+                tail = size - pos
+                break
+            op, ln = _REC.unpack_from(mm, pos)
+            end = pos + 9 + ln
+            if op == 0 or end > size:
+                tail = size - pos
+                break
+            body = pos + 9
+            try:
+                if op == _CHUNK:
+                    self._chunk_record(mm, pos, body, end)
+                elif op == _MESSAGE_INDEX:
+                    if prev in (_CHUNK, _MESSAGE_INDEX) and self.chunks:
+                        self.chunks[-1].indexes.append((body, ln))
+                elif op in (_SCHEMA, _CHANNEL):
+                    self._definition(op, mm, body, end)
+                elif op == _MESSAGE:
+                    (cid,) = _U16.unpack_from(mm, body)
+                    self.loose.append((cid, pos))
+                elif op == _METADATA:
+                    name, p = _string(mm, body, end)
+                    self.metadata[name] = _string_map(mm, p, end)
+                elif op == _DATA_END:
+                    saw_data_end = True
+                elif op == _FOOTER:
+                    saw_footer = True
+            except (ValueError, struct.error) as exc:
+                self.notes.append(f'malformed record (opcode {op:#04x}) at byte {pos}: {exc}')
+            prev = op
+            pos = end
+            if saw_footer:
+                break
+        self.truncated = not saw_footer or mm[pos:pos + 8] != MAGIC
+        self._tail = tail
+        self._data_complete = saw_data_end
+
+    def _chunk_record(self, mm, pos: int, body: int, end: int) -> None:
+        start, stop, usize, crc = _CHUNK_HEAD.unpack_from(mm, body)
+        compression, p = _string(mm, body + 28, end)
+        (rlen,) = _U64.unpack_from(mm, p)
+        if p + 8 + rlen > end:
+            raise ValueError('chunk records run past the chunk')
+        self.chunks.append(_Chunk(pos, start, stop, usize, crc, compression, p + 8, rlen))
+
+    def _definition(self, op: int, buf, body: int, end: int) -> None:
+        if op == _SCHEMA:
+            (sid,) = _U16.unpack_from(buf, body)
+            name, p = _string(buf, body + 2, end)
+            enc, p = _string(buf, p, end)
+            (n,) = _U32.unpack_from(buf, p)
+            if p + 4 + n > end:
+                raise ValueError('schema data runs past its record')
+            self.schemas.setdefault(sid, (name, enc, bytes(buf[p + 4:p + 4 + n])))
+        else:
+            cid, sid = struct.unpack_from('<HH', buf, body)
+            topic, p = _string(buf, body + 4, end)
+            enc, p = _string(buf, p, end)
+            if cid not in self.channels:
+                name = _type_name(self.schemas[sid][0]) if sid in self.schemas else ''
+                self.channels[cid] = _Channel(cid, topic, name, enc, sid)
+
+    def _channel_type(self, ch: _Channel) -> str:
+        if not ch.type and ch.schema_id in self.schemas:  # schema seen after the channel
+            ch.type = _type_name(self.schemas[ch.schema_id][0])
+        return ch.type
+
+    def header_first(self, ch: _Channel) -> bool:
+        if ch.id not in self._header_of:
+            typ = self._channel_type(ch)
+            if typ in FIXED_LAYOUT:
+                val = typ not in _NO_HEADER
+            else:
+                schema = self.schemas.get(ch.schema_id)
+                val = bool(schema) and schema[1] == 'ros2msg' and \
+                    _header_first(schema[2].decode('utf-8', 'replace'))
+            self._header_of[ch.id] = val and ch.encoding == 'cdr'
+        return self._header_of[ch.id]
+
+    # -- chunks -----------------------------------------------------------------------------
+    def chunk_data(self, mm, ck: _Chunk, check_crc: bool = True) -> bytes:
+        with memoryview(mm) as mv:
+            data = _decompress(ck.compression, mv[ck.data_off:ck.data_off + ck.data_len],
+                               ck.size)
+        if check_crc and ck.crc and zlib.crc32(data) != ck.crc:
+            raise _ChunkError('CRC mismatch')
+        return data
+
+    def locate(self, mm, ck: _Chunk | None, raw: bytes, buf: np.ndarray):
+        """Message records of one chunk: {channel id: (offsets, record lengths)}, by offset.
+
+        Uses the chunk's message indexes and scans whatever they do not cover; without
+        usable indexes the whole chunk is scanned record by record.
+        """
+        n = len(raw)
+        offs, chans = [], []
+        for body, ln in (ck.indexes if ck is not None else []):
+            cid, alen = struct.unpack_from('<HI', mm, body)
+            if 6 + alen > ln or alen % 16:
+                continue
+            e = np.frombuffer(mm, '<u8', count=alen // 8, offset=body + 6)
+            offs.append(e[1::2].astype(np.int64))
+            chans.append(np.full(alen // 16, cid, np.int64))
+            del e
+        if not offs:
+            return self._scan_all(raw, 0, n, ck)
+        off = np.concatenate(offs)
+        chan = np.concatenate(chans)
+        order = np.argsort(off, kind='stable')
+        off, chan = off[order], chan[order]
+        if len(off) and (off[0] < 0 or off[-1] > n - _INDEX_DT.itemsize):
+            return self._scan_all(raw, 0, n, ck)
+        hdr = _records_view(buf, _INDEX_DT)[off]
+        rlen = hdr['len'].astype(np.int64)
+        ends = off + 9 + rlen
+        if not (np.all(hdr['op'] == _MESSAGE) and np.all(hdr['chan'] == chan)
+                and np.all(hdr['len'] >= _MSG_HEAD - 9) and np.all(hdr['len'] < n)
+                and np.all(ends <= n) and np.all(off[1:] >= ends[:-1])):
+            return self._scan_all(raw, 0, n, ck)   # index does not match the chunk
+        gap_s = np.concatenate(([0], ends))
+        gap_e = np.concatenate((off, [n]))
+        gaps = np.nonzero(gap_e > gap_s)[0]
+        if len(gaps):
+            extra = [self._scan_range(raw, int(gap_s[g]), int(gap_e[g]), ck) for g in gaps]
+            extra = [x for x in extra if x[0]]
+            if extra:
+                off = np.concatenate([off] + [np.array(x[0], np.int64) for x in extra])
+                chan = np.concatenate([chan] + [np.array(x[1], np.int64) for x in extra])
+                rlen = np.concatenate([rlen] + [np.array(x[2], np.int64) for x in extra])
+                order = np.argsort(off, kind='stable')
+                off, chan, rlen = off[order], chan[order], rlen[order]
+        return _group(off, chan, rlen)
+
+    def _scan_all(self, raw, s, e, ck):
+        off, chan, rlen = self._scan_range(raw, s, e, ck)
+        return _group(np.array(off, np.int64), np.array(chan, np.int64),
+                      np.array(rlen, np.int64))
+
+    def _scan_range(self, raw, s: int, e: int, ck):
+        """Records in ``raw[s:e]`` one by one: registers schemas/channels, returns messages."""
+        off, chan, rlen = [], [], []
+        while s < e:
+            if s + 9 > e:
+                self._malformed(ck, s, e)
+                break
+            op, ln = _REC.unpack_from(raw, s)
+            end = s + 9 + ln
+            if op == 0 or end > e:
+                self._malformed(ck, s, e)
+                break
+            try:
+                if op == _MESSAGE:
+                    if ln < _MSG_HEAD - 9:
+                        raise ValueError('message record too short')
+                    off.append(s)
+                    chan.append(_U16.unpack_from(raw, s + 9)[0])
+                    rlen.append(ln)
+                elif op in (_SCHEMA, _CHANNEL):
+                    self._definition(op, raw, s + 9, end)
+            except (ValueError, struct.error) as exc:
+                self.notes.append(f'malformed record in chunk at byte '
+                                  f'{ck.rec_off if ck else 0}: {exc}')
+            s = end
+        return off, chan, rlen
+
+    def _malformed(self, ck, s, e):
+        where = f'chunk at byte {ck.rec_off}' if ck is not None else 'file'
+        self.notes.append(f'{self.path.name}: {where}: malformed records at offset {s}; '
+                          f'{e - s} bytes skipped')
+
+    # -- decoding pass ----------------------------------------------------------------------
+    def decode(self, mm, accs: dict[str, _Acc]) -> None:
+        """Decode every chunk (and top-level messages) into the per-topic accumulators."""
+        self._first_log = None
+        self._last_log = None
+        self._good_chunks = 0
+        for no, ck in enumerate(self.chunks):
+            try:
+                raw = self.chunk_data(mm, ck)
+            except _ChunkError as exc:
+                self.notes.append(f'{self.path.name}: chunk {no} at byte {ck.rec_off} '
+                                  f'unreadable ({exc}); its messages (log time '
+                                  f'{ck.start}..{ck.end} ns) are skipped')
+                continue
+            self._good_chunks += 1
+            self._span(ck.start, ck.end)
+            buf = np.frombuffer(raw, np.uint8)
+            for cid, (offs, rlen) in self.locate(mm, ck, raw, buf).items():
+                self._decode_channel(no, cid, raw, buf, offs, rlen, accs)
+        if self.loose:
+            loose = sorted(self.loose, key=lambda x: x[1])
+            off = np.array([x[1] for x in loose], np.int64)
+            chan = np.array([x[0] for x in loose], np.int64)
+            buf = np.frombuffer(mm, np.uint8)
+            hdr = _records_view(buf, _INDEX_DT)[off]
+            rlen = hdr['len'].astype(np.int64)
+            for cid, (offs, rl) in _group(off, chan, rlen).items():
+                self._decode_channel(-1, cid, mm, buf, offs, rl, accs)
+            del buf, hdr
+        if self.unknown_channel_msgs:
+            self.notes.append(f'{self.path.name}: {self.unknown_channel_msgs} messages on '
+                              'channels without a Channel record were skipped')
+
+    def _span(self, a: int, b: int) -> None:
+        self._first_log = a if self._first_log is None else min(self._first_log, a)
+        self._last_log = b if self._last_log is None else max(self._last_log, b)
+
+    def acc_for(self, ch: _Channel, accs: dict[str, _Acc]) -> _Acc | None:
+        typ = self._channel_type(ch)
+        acc = accs.get(ch.topic)
+        if acc is None:
+            fixed = typ in FIXED_LAYOUT and ch.encoding == 'cdr'
+            acc = accs[ch.topic] = _Acc(typ, fixed, self.header_first(ch))
+        elif acc.type != typ:
+            return None
+        return acc
+
+    def _decode_channel(self, no, cid, raw, buf, offs, rlen, accs) -> None:
+        ch = self.channels.get(cid)
+        if ch is None:
+            self.unknown_channel_msgs += len(offs)
+            return
+        acc = self.acc_for(ch, accs)
+        if acc is None:
+            self.notes.append(f'{self.path.name}: topic {ch.topic}: channel {cid} has type '
+                              f'{ch.type}, not {accs[ch.topic].type}; its {len(offs)} '
+                              'messages in one chunk were skipped')
+            return
+        self.chunks_of.setdefault(cid, set()).add(no)
+        if acc.fixed:
+            if not self._fixed_fast(acc, raw, buf, offs, rlen):
+                self._fixed_slow(acc, raw, offs, rlen)
+        else:
+            self._other(acc, raw, buf, offs, rlen)
+
+    def _fixed_fast(self, acc: _Acc, raw, buf, offs, rlen) -> bool:
+        """All messages of the channel in this chunk in one gather; False if not uniform."""
+        reclen = int(rlen[0])
+        if np.any(rlen != reclen):
+            return False
+        k = len(FIXED_LAYOUT[acc.type])
+        dlen = reclen - (_MSG_HEAD - 9)
+        slen = 0
+        if acc.header:
+            if dlen < 16:
+                return False
+            o0 = int(offs[0])
+            if bytes(raw[o0 + _MSG_HEAD:o0 + _MSG_HEAD + 2]) != _CDR_LE:
+                return False
+            (slen,) = _U32.unpack_from(raw, o0 + _MSG_HEAD + 12)
+            if 4 + _align8(12 + slen) + 8 * k > dlen:
+                return False
+        elif 4 + 8 > dlen:
+            return False
+        rec = _records_view(buf, _fixed_dtype(k, acc.header, slen, reclen))[offs]
+        if not (np.all(rec['e0'] == 0) and np.all(rec['e1'] == 1)):
+            return False
+        frame = ''
+        if acc.header:
+            if np.any(rec['slen'] != slen):
+                return False
+            if slen:
+                fr = rec['frame']
+                if np.any(fr != fr[0]):
+                    return False
+                frame = bytes(fr[0]).split(b'\x00', 1)[0].decode('utf-8', 'replace')
+        log = rec['log'].astype(np.int64)
+        acc.log.append(log)
+        acc.stamp.append(rec['sec'].astype(np.int64) * _NS + rec['nsec'])
+        if k:
+            v = rec['v']
+            order = _REORDER.get(acc.type)
+            acc.values.append(v[:, order] if order else np.ascontiguousarray(v))
+        else:
+            acc.values.append(np.empty((len(offs), 0)))
+        acc.see_first(int(log.min()), frame)
+        return True
+
+    def _fixed_slow(self, acc: _Acc, raw, offs, rlen) -> None:
+        """One message at a time (frame_id or size not constant, or unusual encoding)."""
+        k = len(FIXED_LAYOUT[acc.type])
+        order = _REORDER.get(acc.type)
+        logs, stamps, vals = [], [], []
+        for o, ln in zip(offs.tolist(), rlen.tolist()):
+            d0, d1 = o + _MSG_HEAD, o + 9 + ln
+            (log,) = _U64.unpack_from(raw, o + _LOG_AT)
+            try:
+                e, sec, nsec, frame, p = _decode_header(raw, d0, d1, acc.header)
+                if p + 8 * k > d1:
+                    raise ValueError('message too short for its type')
+                v = struct.unpack_from(f'{e}{k}d', raw, p)
+            except (ValueError, struct.error) as exc:
+                acc.bad += 1
+                acc.bad_reason = str(exc)
+                continue
+            logs.append(log)
+            stamps.append(sec * _NS + nsec)
+            vals.append(v)
+            acc.see_first(log, frame)
+            if len(acc.slow_frames) < 8:
+                acc.slow_frames.add(frame)
+            if len(acc.slow_sizes) < 8:
+                acc.slow_sizes.add(ln - (_MSG_HEAD - 9))
+        acc.slow += len(logs)
+        acc.log.append(np.array(logs, np.uint64).astype(np.int64))
+        acc.stamp.append(np.array(stamps, np.int64))
+        v = np.array(vals, np.float64).reshape(len(vals), k)
+        acc.values.append(v[:, order] if order else v)
+
+    def _other(self, acc: _Acc, raw, buf, offs, rlen) -> None:
+        """Log times (and header stamps) only; messages() decodes these on demand."""
+        if acc.header and np.all(rlen >= _STAMP_DT.itemsize - 9):
+            rec = _records_view(buf, _STAMP_DT)[offs]
+            log = rec['log'].astype(np.int64)
+            stamp = rec['sec'].astype(np.int64) * _NS + rec['nsec']
+            odd = np.nonzero((rec['e0'] != 0) | (rec['e1'] != 1))[0]
+            for i in odd.tolist():   # not little-endian CDR: one by one
+                o = int(offs[i])
+                try:
+                    _, sec, nsec, _, _ = _decode_header(raw, o + _MSG_HEAD, o + 9 + int(rlen[i]),
+                                                        True)
+                    stamp[i] = sec * _NS + nsec
+                except (ValueError, struct.error):
+                    stamp[i] = 0
+        else:
+            log = _records_view(buf, _LOG_DT)[offs]['log'].astype(np.int64)
+            stamp = None
+            if acc.header:
+                stamp = np.zeros(len(offs), np.int64)
+                for i, (o, ln) in enumerate(zip(offs.tolist(), rlen.tolist())):
+                    try:
+                        _, sec, nsec, _, _ = _decode_header(raw, o + _MSG_HEAD, o + 9 + ln, True)
+                        stamp[i] = sec * _NS + nsec
+                    except (ValueError, struct.error):
+                        pass
+        acc.log.append(log)
+        if stamp is not None:
+            acc.stamp.append(stamp)
+        if acc.header and len(offs):
+            i = int(np.argmin(log))
+            o = int(offs[i])
+            try:
+                frame = _decode_header(raw, o + _MSG_HEAD, o + 9 + int(rlen[i]), True)[3]
+            except (ValueError, struct.error):
+                frame = ''
+            acc.see_first(int(log[i]), frame)
+
+    # -- notes --------------------------------------------------------------------------------
+    def truncation_note(self, t0: int | None) -> str | None:
+        if not self.truncated:
+            return None
+        if self._data_complete:
+            return (f'{self.path.name}: summary section incomplete (file cut after the data '
+                    'section); all messages were read')
+        t = ''
+        if self._last_log is not None and t0 is not None:
+            t = f' up to t={(self._last_log - t0) / 1e9:.2f} s'
+        lost = (f'the rest is lost (~{self._tail} bytes of an incomplete record at the end, '
+                'plus whatever the writer had not yet flushed)' if self._tail else
+                'the file ends without a summary (writer killed?); whatever the writer had '
+                'not yet flushed is lost')
+        return (f'file truncated: read {self._good_chunks} complete chunks{t}; {lost} '
+                f'[{self.path.name}]')
+
+
+def _group(off: np.ndarray, chan: np.ndarray, rlen: np.ndarray) -> dict:
+    """{channel id: (offsets, record lengths)}, each in offset order."""
+    if not len(off):
+        return {}
+    first = chan[0]
+    if np.all(chan == first):
+        return {int(first): (off, rlen)}
+    order = np.argsort(chan, kind='stable')
+    chan_s = chan[order]
+    cuts = np.nonzero(np.diff(chan_s))[0] + 1
+    out = {}
+    for idx in np.split(order, cuts):
+        out[int(chan[idx[0]])] = (off[idx], rlen[idx])
+    return out
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+# ---------------------------------------------------------------------------------------------
+class BagData:
+    """Every topic of a bag as numpy arrays (see the module docstring)."""
+
+    path: Path
+    topics: dict[str, str]
+    metadata: dict[str, dict[str, str]]
+    notes: list[str]
+    truncated: bool
+
+    def __init__(self, path: Path, files: list[_McapFile], accs: dict[str, _Acc],
+                 notes: list[str], truncated: bool):
+        self.path = path
+        self._files = files
+        self.topics = {}
+        for f in files:
+            for ch in f.channels.values():
+                self.topics.setdefault(ch.topic, f._channel_type(ch))
+        self.metadata = {}
+        for f in files:
+            self.metadata.update(f.metadata)
+        self.notes = notes
+        self.truncated = truncated
+        self._data: dict[str, dict[str, Any]] = {}
+        for f in files:   # topics without messages get (empty) accumulators too
+            for ch in f.channels.values():
+                f.acc_for(ch, accs)
+        for topic in self.topics:
+            self._data[topic] = self._finish(topic, accs[topic])
+
+    def _finish(self, topic: str, acc: _Acc) -> dict[str, Any]:
+        log = np.concatenate(acc.log) if acc.log else np.empty(0, np.int64)
+        order = None
+        if len(log) > 1 and np.any(log[1:] < log[:-1]):
+            order = np.argsort(log, kind='stable')
+            log = log[order]
+        d: dict[str, Any] = {'type': acc.type, 'fixed': acc.fixed, 'header': acc.header,
+                             'log': _readonly(log),
+                             'frame': acc.first[1] if acc.first else ''}
+        if acc.fixed or acc.header:
+            stamp = np.concatenate(acc.stamp) if acc.stamp else np.empty(0, np.int64)
+            d['stamp'] = _readonly(stamp[order] if order is not None else stamp)
+        if acc.fixed:
+            k = len(FIXED_LAYOUT[acc.type])
+            vals = np.concatenate(acc.values) if acc.values else np.empty((0, k))
+            d['values'] = _readonly(vals[order] if order is not None else vals)
+        if acc.slow:
+            frames = ', '.join(repr(f) for f in sorted(acc.slow_frames))
+            sizes = ', '.join(str(s) for s in sorted(acc.slow_sizes))
+            self.notes.append(f'{topic}: messages differ in size or frame_id (frame_ids '
+                              f'{frames}; sizes {sizes} bytes): {acc.slow} messages decoded '
+                              'one by one (slow path); values are correct')
+        if acc.bad:
+            self.notes.append(f'{topic}: {acc.bad} messages could not be decoded and are '
+                              f'left out ({acc.bad_reason})')
+        return d
+
+    # -- queries -------------------------------------------------------------------------------
+    def _resolve(self, topic: str) -> str:
+        if topic in self._data:
+            return topic
+        alt = topic[1:] if topic.startswith('/') else '/' + topic
+        if alt in self._data:
+            return alt
+        present = ', '.join(sorted(self._data)) or '(none)'
+        raise KeyError(f'topic {topic!r} is not in the bag {self.path}; topics present: '
+                       f'{present}')
+
+    def _get(self, topic: str) -> dict[str, Any]:
+        return self._data[self._resolve(topic)]
+
+    def has(self, topic: str) -> bool:
+        """Whether the bag has the topic (it may still hold no messages)."""
+        try:
+            self._resolve(topic)
+            return True
+        except KeyError:
+            return False
+
+    def count(self, topic: str) -> int:
+        """Number of messages read for the topic."""
+        return len(self._get(topic)['log'])
+
+    def log_time(self, topic: str) -> np.ndarray:
+        """int64 ns: the message log (receive) times, ascending."""
+        return self._get(topic)['log']
+
+    def stamp(self, topic: str) -> np.ndarray:
+        """int64 ns: ``header.stamp`` (``rosgraph_msgs/Clock``: ``clock``), in log-time order."""
+        d = self._get(topic)
+        if 'stamp' not in d:
+            raise TypeError(f'{self._resolve(topic)} ({d["type"]}) has no header stamp')
+        return d['stamp']
+
+    def values(self, topic: str) -> np.ndarray:
+        """float64 (n, k) for the fixed-layout types, columns as in :data:`FIXED_LAYOUT`.
+
+        WrenchStamped fx fy fz tx ty tz; TwistStamped / AccelStamped linear xyz, angular
+        xyz; Vector3Stamped x y z; PoseStamped x y z qw qx qy qz; Clock: shape (n, 0).
+        """
+        d = self._get(topic)
+        if not d['fixed']:
+            raise TypeError(f'values() needs a fixed-layout type ({", ".join(FIXED_LAYOUT)}); '
+                            f'{self._resolve(topic)} is {d["type"]}: use messages()')
+        return d['values']
+
+    def frame_id(self, topic: str) -> str:
+        """``header.frame_id`` of the first message (by log time); '' if none or no header."""
+        return self._get(topic)['frame']
+
+    def messages(self, topic: str) -> list:
+        """Decoded messages (``mcap_ros2`` objects) in log-time order, for any type.
+
+        Slow path: re-reads the chunks that hold the topic and decodes message by message.
+        """
+        name = self._resolve(topic)
+        from mcap.records import Schema
+        from mcap_ros2.decoder import DecoderFactory
+        logs: list[int] = []
+        items: list[tuple[Any, bytes]] = []
+        for f in self._files:
+            cids = [c for c, ch in f.channels.items() if ch.topic == name]
+            if not cids:
+                continue
+            factory = DecoderFactory()
+            decoders = {}
+            for cid in cids:
+                ch = f.channels[cid]
+                sc = f.schemas.get(ch.schema_id)
+                if sc is None:
+                    raise TypeError(f'{name}: no schema to decode it with')
+                dec = factory.decoder_for(ch.encoding, Schema(id=ch.schema_id, name=sc[0],
+                                                              encoding=sc[1], data=sc[2]))
+                if dec is None:
+                    raise TypeError(f'{name}: mcap_ros2 cannot decode encoding '
+                                    f'{ch.encoding!r} / schema encoding {sc[1]!r}')
+                decoders[cid] = dec
+            wanted = set().union(*(f.chunks_of.get(c, set()) for c in cids))
+            if not wanted:
+                continue
+            mm = f.open()
+            try:
+                for no in sorted(wanted):
+                    if no >= 0:
+                        ck = f.chunks[no]
+                        raw = f.chunk_data(mm, ck, check_crc=False)
+                        groups = f.locate(mm, ck, raw, np.frombuffer(raw, np.uint8))
+                    else:
+                        raw = mm
+                        loose = sorted(f.loose, key=lambda x: x[1])
+                        groups = {}
+                        for cid in cids:
+                            o = [x[1] for x in loose if x[0] == cid]
+                            groups[cid] = (np.array(o, np.int64), np.array(
+                                [_U64.unpack_from(mm, x + 1)[0] for x in o], np.int64))
+                    for cid in cids:
+                        if cid not in groups:
+                            continue
+                        offs, rlen = groups[cid]
+                        for o, ln in zip(offs.tolist(), rlen.tolist()):
+                            logs.append(_U64.unpack_from(raw, o + _LOG_AT)[0])
+                            items.append((decoders[cid], bytes(raw[o + _MSG_HEAD:o + 9 + ln])))
+                    del raw
+            finally:
+                _close(mm)
+        order = np.argsort(np.array(logs, np.uint64), kind='stable')
+        return [items[i][0](items[i][1]) for i in order.tolist()]
+
+    def __repr__(self) -> str:
+        n = sum(len(d['log']) for d in self._data.values())
+        return (f'<BagData {self.path}: {len(self.topics)} topics, {n} messages'
+                f'{", truncated" if self.truncated else ""}>')
+
+
+def _close(mm: mmap.mmap) -> None:
+    try:
+        mm.close()
+    except BufferError:  # a numpy view still exists; the mapping closes when it is freed
+        pass
+
+
+_NUM = re.compile(r'(\d+)')
+
+
+def _natural(p: Path):
+    return [int(t) if t.isdigit() else t for t in _NUM.split(p.name)]
+
+
+def _mcap_files(path: Path) -> list[Path]:
+    if not path.exists():
+        raise BagError(f'bag not found: {path} does not exist')
+    if path.is_file():
+        if path.name == 'metadata.yaml':
+            return _mcap_files(path.parent)
+        return [path]
+    if not path.is_dir():
+        raise BagError(f'{path} is neither a bag directory nor an .mcap file')
+    files = sorted((p for p in path.glob('*.mcap') if p.is_file()), key=_natural)
+    meta = path / 'metadata.yaml'
+    if files and meta.is_file():   # prefer the order the bag's metadata gives
+        try:
+            import yaml
+            info = yaml.safe_load(meta.read_text(encoding='utf-8'))['rosbag2_bagfile_information']
+            listed = [path / p for p in info.get('relative_file_paths', [])]
+            listed = [p for p in listed if p.is_file() and p.suffix == '.mcap']
+            if listed:
+                files = listed + [p for p in files if p not in listed]
+        except Exception:  # noqa: BLE001 - a broken metadata.yaml does not stop the reading
+            pass
+    if not files:
+        db3 = list(path.glob('*.db3'))
+        hint = (' (it holds a sqlite3 bag, *.db3: only MCAP bags are supported)' if db3 else
+                ' (a bag directory holds metadata.yaml and <name>_0.mcap)')
+        raise BagError(f'no .mcap file in {path}{hint}')
+    return files
+
+
+def read_bag(path: str | Path) -> BagData:
+    """Read a bag directory (metadata.yaml + *.mcap) or a bare .mcap file.
+
+    Raises :class:`BagError` for a missing path, a directory without .mcap or a file that is
+    not MCAP.  A truncated file (no summary, e.g. the recorder was SIGKILLed) is read up to its
+    last complete chunk; ``truncated`` and ``notes`` then say what was lost.
+    """
+    path = Path(path)
+    files = [_McapFile(p) for p in _mcap_files(path)]
+    accs: dict[str, _Acc] = {}
+    for f in files:
+        mm = f.open()
+        try:
+            f.scan(mm)
+            f.decode(mm, accs)
+        finally:
+            _close(mm)
+    firsts = [f._first_log for f in files if f._first_log is not None]
+    t0 = min(firsts) if firsts else None
+    notes: list[str] = []
+    for f in files:
+        note = f.truncation_note(t0)
+        if note:
+            notes.append(note)
+        notes.extend(f.notes)
+    return BagData(path, files, accs, notes, any(f.truncated for f in files))

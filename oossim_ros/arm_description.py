@@ -1,0 +1,359 @@
+"""One description of the KR-120-class 6R arm + FT sensor + mock-up; URDF and MJCF from it.
+
+Pure module (numpy only). ``ArmDescription`` holds every kinematic and inertial number
+once; ``urdf()`` (for ``pinocchio.buildModelFromXML``) and ``mjcf()`` (for MuJoCo) are
+both written from it, so the two back-ends cannot disagree on geometry or inertia.
+
+Kinematics (KUKA KR 120 R2500 pro class; world = robot base frame, z up, x forward)
+  The link offsets are the publicly documented ones of the KR 120 R2500 pro as used in
+  ROS-Industrial's ``kuka_kr120_support`` description (joint frames parallel to the base
+  at zero, KUKA's axis senses so that the controller's angles apply directly):
+
+  =====  =====================  ========  ==============  ===========
+  joint  origin in parent (m)   axis      range (deg)     speed (°/s)
+  =====  =====================  ========  ==============  ===========
+  A1     (0, 0, 0.675)          -z        -185 … 185      136
+  A2     (0.350, 0, 0)          +y        -155 …  35      130
+  A3     (1.150, 0, 0)          +y        -130 … 154      120
+  A4     (1.000, 0, -0.041)     -x        -350 … 350      292
+  A5     (0, 0, 0)              +y        -130 … 130      258
+  A6     (0, 0, 0)              -x        -350 … 350      284
+  =====  =====================  ========  ==============  ===========
+
+  A4, A5, A6 intersect at the wrist centre (spherical wrist); the flange is 0.215 m
+  beyond it along link 6's x. Reach to the wrist centre 0.35 + 1.15 + 1.0008 = 2.50 m
+  (the "R2500"). Ranges are those of the ROS-Industrial description; the speeds are the
+  KR QUANTEC pro data-sheet figures (the ROS-I file carries placeholder speeds). At
+  KUKA's HOME (0, -90°, 90°, 0, 0, 0) the upper arm is vertical and the forearm
+  horizontal; with A5 = 90° the flange faces down.
+
+Frames beyond the arm
+  flange : link_6 + (0.215, 0, 0), rotated so its z is the flange normal (REP-199 tool0).
+  FT sensor origin S (``ft_sensor``): flange + ``sensor_offset`` along the flange normal,
+    rotated by 180° about the flange y, so that S's z points back into the flange. With
+    the flange facing down, S is then parallel to the world (the CarrierPlant
+    convention): the mock-up box hangs below S, its top face centre at S.
+  ``ft_adapter``: robot-side part of the sensor + adapter plate (inertia on link 6, not
+    measured); ``mockup``: the payload, inertial parameters given in S (``Payload``).
+
+Inertia (plausible, not KUKA data): moving mass ≈ 780 kg of a ≈ 1050 kg robot (the rest
+is the fixed base), KR QUANTEC-like distribution: column 300 kg, link arm 200 kg, arm
+(with the A4–A6 motors at its rear) 150 kg, in-line wrist 60 kg, wrist knuckle 25 kg,
+flange 4 kg. Inertias are those of boxes/rods of the link's size, with small products of
+inertia so that full tensors are exercised. The motor rotors enter as joint armature
+(N²·J_m, given by the caller) in both back-ends.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .plant import Payload
+
+GRAVITY = (0.0, 0.0, -9.81)
+JOINT_NAMES = ('joint_a1', 'joint_a2', 'joint_a3', 'joint_a4', 'joint_a5', 'joint_a6')
+LINK_NAMES = ('link_1', 'link_2', 'link_3', 'link_4', 'link_5', 'link_6')
+HOME = (0.0, -math.pi / 2, math.pi / 2, 0.0, 0.0, 0.0)
+FLANGE_DOWN = (0.0, -math.pi / 2, math.pi / 2, 0.0, math.pi / 2, 0.0)
+
+
+def rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """URDF convention: R = Rz(yaw)·Ry(pitch)·Rx(roll)."""
+    r, p, y = rpy
+    return rot_z(y) @ rot_y(p) @ rot_x(r)
+
+
+def matrix_rpy(m: np.ndarray) -> tuple[float, float, float]:
+    """Inverse of ``rpy_matrix`` (pitch in [-π/2, π/2])."""
+    pitch = math.atan2(-m[2, 0], math.hypot(m[0, 0], m[1, 0]))
+    if abs(abs(pitch) - math.pi / 2) < 1e-12:          # gimbal lock: put it all in yaw
+        return 0.0, pitch, math.atan2(-m[0, 1], m[1, 1])
+    return math.atan2(m[2, 1], m[2, 2]), pitch, math.atan2(m[1, 0], m[0, 0])
+
+
+def matrix_quat(m: np.ndarray) -> np.ndarray:
+    """Unit quaternion w, x, y, z (w ≥ 0) of a rotation matrix."""
+    m = np.asarray(m, float)
+    t = np.trace(m)
+    if t > 0:
+        s = 2.0 * math.sqrt(1.0 + t)
+        q = np.array([0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s,
+                      (m[1, 0] - m[0, 1]) / s])
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * math.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = np.empty(4)
+        q[0] = (m[k, j] - m[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (m[j, i] + m[i, j]) / s
+        q[1 + k] = (m[k, i] + m[i, k]) / s
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def _n(x) -> str:
+    return repr(float(x))
+
+
+def _f(v) -> str:
+    return ' '.join(repr(float(x)) for x in np.asarray(v, float).reshape(-1))
+
+
+@dataclass(frozen=True)
+class Inertial:
+    """Rigid-body inertia: mass (kg), COM (m) in the link frame, inertia about the COM in
+    the link axes (kg·m²)."""
+
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[tuple[float, float, float], ...]
+
+    def matrix(self) -> np.ndarray:
+        return np.array(self.inertia, float).reshape(3, 3)
+
+
+@dataclass(frozen=True)
+class ArmJoint:
+    """A revolute joint and the link it moves. ``origin``/``rpy``: joint frame in the
+    parent link frame; ``axis``: unit rotation axis in the joint frame."""
+
+    name: str
+    link: str
+    origin: tuple[float, float, float]
+    axis: tuple[float, float, float]
+    lower: float            # rad
+    upper: float            # rad
+    velocity: float         # rad/s
+    inertial: Inertial
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def _box_inertia(mass: float, sx: float, sy: float, sz: float) -> np.ndarray:
+    return np.diag([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy]) * mass / 12.0
+
+
+def _sym(diag, ixy=0.0, ixz=0.0, iyz=0.0) -> tuple:
+    a = np.diag(np.asarray(diag, float))
+    a[0, 1] = a[1, 0] = ixy
+    a[0, 2] = a[2, 0] = ixz
+    a[1, 2] = a[2, 1] = iyz
+    return tuple(map(tuple, a))
+
+
+def _deg(d: float) -> float:
+    return math.radians(d)
+
+
+KR120_JOINTS: tuple[ArmJoint, ...] = (
+    ArmJoint('joint_a1', 'link_1', (0.0, 0.0, 0.675), (0.0, 0.0, -1.0), _deg(-185), _deg(185),
+             _deg(136), Inertial(300.0, (0.05, 0.0, -0.15), _sym((21.0, 25.0, 28.0), ixz=1.2))),
+    ArmJoint('joint_a2', 'link_2', (0.35, 0.0, 0.0), (0.0, 1.0, 0.0), _deg(-155), _deg(35),
+             _deg(130), Inertial(200.0, (0.52, -0.02, 0.04),
+                                 _sym((3.5, 29.7, 30.2), ixy=0.3, ixz=-0.8))),
+    ArmJoint('joint_a3', 'link_3', (1.15, 0.0, 0.0), (0.0, 1.0, 0.0), _deg(-130), _deg(154),
+             _deg(120), Inertial(150.0, (0.2, 0.0, 0.08), _sym((3.5, 22.0, 22.0), ixz=0.5))),
+    ArmJoint('joint_a4', 'link_4', (1.0, 0.0, -0.041), (-1.0, 0.0, 0.0), _deg(-350), _deg(350),
+             _deg(292), Inertial(60.0, (-0.35, 0.0, 0.0), _sym((0.8, 3.0, 3.0), iyz=0.05))),
+    ArmJoint('joint_a5', 'link_5', (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), _deg(-130), _deg(130),
+             _deg(258), Inertial(25.0, (0.08, 0.0, 0.0), _sym((0.25, 0.25, 0.2)))),
+    ArmJoint('joint_a6', 'link_6', (0.0, 0.0, 0.0), (-1.0, 0.0, 0.0), _deg(-350), _deg(350),
+             _deg(284), Inertial(4.0, (0.19, 0.0, 0.0), _sym((0.015, 0.012, 0.012)))),
+)
+FLANGE_XYZ = (0.215, 0.0, 0.0)                  # in link_6
+FLANGE_RPY = (0.0, math.pi / 2, 0.0)            # flange z = link_6 x (tool0)
+SENSOR_RPY = (0.0, math.pi, 0.0)                # S in the flange frame: z back into flange
+
+
+def default_payload(mass: float = 100.0, size=(0.6, 0.6, 0.6)) -> Payload:
+    """The CarrierPlant default: uniform box hanging below S (COM at its centre)."""
+    size = np.asarray(size, float)
+    com = np.array([0.0, 0.0, -size[2] / 2])
+    return Payload(mass, com, _box_inertia(mass, *size))
+
+
+@dataclass(frozen=True)
+class ArmDescription:
+    """KR-120-class arm + FT sensor + mock-up box; every number used by both back-ends."""
+
+    joints: tuple[ArmJoint, ...] = KR120_JOINTS
+    flange_xyz: tuple[float, float, float] = FLANGE_XYZ
+    flange_rpy: tuple[float, float, float] = FLANGE_RPY
+    sensor_offset: float = 0.06                  # m, S beyond the flange along its normal
+    sensor_rpy: tuple[float, float, float] = SENSOR_RPY
+    adapter: Inertial = Inertial(2.0, (0.0, 0.0, 0.03), _sym((0.004, 0.004, 0.006)))
+    payload: Payload = field(default_factory=default_payload)
+    mockup_size: tuple[float, float, float] = (0.6, 0.6, 0.6)   # box edges; top face at S
+
+    def with_payload(self, payload: Payload, mockup_size=None) -> 'ArmDescription':
+        size = self.mockup_size if mockup_size is None else tuple(map(float, mockup_size))
+        return replace(self, payload=payload, mockup_size=size)
+
+    # --- derived quantities --------------------------------------------------------------
+    @property
+    def joint_names(self) -> list[str]:
+        return [j.name for j in self.joints]
+
+    @property
+    def lower(self) -> np.ndarray:
+        return np.array([j.lower for j in self.joints])
+
+    @property
+    def upper(self) -> np.ndarray:
+        return np.array([j.upper for j in self.joints])
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        return np.array([j.velocity for j in self.joints])
+
+    def sensor_in_flange(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position, rotation) of S in the flange frame."""
+        return np.array([0.0, 0.0, self.sensor_offset]), rpy_matrix(self.sensor_rpy)
+
+    def sensor_in_link6(self) -> tuple[np.ndarray, np.ndarray]:
+        rf = rpy_matrix(self.flange_rpy)
+        p, r = self.sensor_in_flange()
+        return np.asarray(self.flange_xyz) + rf @ p, rf @ r
+
+    def box_corners(self) -> np.ndarray:
+        """(8, 3) mock-up box corners in S (top face through S, hanging along -z)."""
+        sx, sy, sz = self.mockup_size
+        return np.array([[x, y, z] for x in (-sx / 2, sx / 2) for y in (-sy / 2, sy / 2)
+                         for z in (-sz, 0.0)])
+
+    def forward_kinematics(self, q) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Reference FK in numpy (frames of the links, flange and S, in world)."""
+        p, r = np.zeros(3), np.eye(3)
+        out = {}
+        for j, qi in zip(self.joints, np.asarray(q, float)):
+            p = p + r @ np.asarray(j.origin)
+            r = r @ rpy_matrix(j.rpy)
+            ax = np.asarray(j.axis, float)
+            k = np.array([[0, -ax[2], ax[1]], [ax[2], 0, -ax[0]], [-ax[1], ax[0], 0]])
+            r = r @ (np.eye(3) + math.sin(qi) * k + (1 - math.cos(qi)) * k @ k)
+            out[j.link] = (p.copy(), r.copy())
+        rf = rpy_matrix(self.flange_rpy)
+        pf, rfl = p + r @ np.asarray(self.flange_xyz), r @ rf
+        out['flange'] = (pf, rfl)
+        ps, rs = self.sensor_in_flange()
+        out['ft_sensor'] = (pf + rfl @ ps, rfl @ rs)
+        return out
+
+    # --- URDF ----------------------------------------------------------------------------
+    @staticmethod
+    def _urdf_inertial(inr: Inertial) -> str:
+        i = inr.matrix()
+        return (f'<inertial><origin xyz="{_f(inr.com)}" rpy="0 0 0"/>'
+                f'<mass value="{float(inr.mass)!r}"/>'
+                f'<inertia ixx="{_n(i[0, 0])}" ixy="{_n(i[0, 1])}" ixz="{_n(i[0, 2])}" '
+                f'iyy="{_n(i[1, 1])}" iyz="{_n(i[1, 2])}" izz="{_n(i[2, 2])}"/></inertial>')
+
+    def urdf(self) -> str:
+        pay = self.payload
+        lines = ['<?xml version="1.0"?>', '<robot name="oossim_kr120">',
+                 '  <link name="base_link"/>']
+        parent = 'base_link'
+        for j in self.joints:
+            lines.append(f'  <link name="{j.link}">{self._urdf_inertial(j.inertial)}</link>')
+            lines.append(
+                f'  <joint name="{j.name}" type="revolute"><parent link="{parent}"/>'
+                f'<child link="{j.link}"/><origin xyz="{_f(j.origin)}" rpy="{_f(j.rpy)}"/>'
+                f'<axis xyz="{_f(j.axis)}"/><limit lower="{_n(j.lower)}" upper="{_n(j.upper)}" '
+                f'velocity="{_n(j.velocity)}" effort="1e5"/></joint>')
+            parent = j.link
+        ps, rs = self.sensor_in_flange()
+        mock = Inertial(pay.mass, tuple(pay.com), tuple(map(tuple, pay.inertia)))
+        lines += [
+            '  <link name="flange"/>',
+            f'  <joint name="link_6-flange" type="fixed"><parent link="link_6"/>'
+            f'<child link="flange"/><origin xyz="{_f(self.flange_xyz)}" '
+            f'rpy="{_f(self.flange_rpy)}"/></joint>',
+            f'  <link name="ft_adapter">{self._urdf_inertial(self.adapter)}</link>',
+            '  <joint name="flange-ft_adapter" type="fixed"><parent link="flange"/>'
+            '<child link="ft_adapter"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>',
+            f'  <link name="ft_sensor">{self._urdf_inertial(mock)}</link>',
+            f'  <joint name="ft_adapter-ft_sensor" type="fixed"><parent link="ft_adapter"/>'
+            f'<child link="ft_sensor"/><origin xyz="{_f(ps)}" '
+            f'rpy="{_f(matrix_rpy(rs))}"/></joint>',
+            '</robot>']
+        return '\n'.join(lines) + '\n'
+
+    # --- MJCF ----------------------------------------------------------------------------
+    @staticmethod
+    def _mj_inertial(inr: Inertial) -> str:
+        i = inr.matrix()
+        return (f'<inertial pos="{_f(inr.com)}" mass="{float(inr.mass)!r}" '
+                f'fullinertia="{_f([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])}"/>')
+
+    def mjcf(self, *, timestep: float = 0.0005, armature=None, wall_x: float = 10.0,
+             wall_on: bool = True, solimp: float = 1e-3) -> str:
+        """MJCF of the same model. ``armature`` (6,) kg·m² of the motor rotors at the joint;
+        the wall is an infinite plane x = ``wall_x`` (normal -x) touching only the box;
+        its solref is set on the compiled model (it depends on the compiled inertia)."""
+        arm = np.zeros(6) if armature is None else np.asarray(armature, float)
+        ind = '  '
+        body = []
+        depth = 2
+        for j, a in zip(self.joints, arm):
+            quat = matrix_quat(rpy_matrix(j.rpy))
+            body.append(f'{ind * depth}<body name="{j.link}" pos="{_f(j.origin)}" '
+                        f'quat="{_f(quat)}">')
+            body.append(f'{ind * (depth + 1)}{self._mj_inertial(j.inertial)}')
+            body.append(f'{ind * (depth + 1)}<joint name="{j.name}" type="hinge" '
+                        f'axis="{_f(j.axis)}" armature="{float(a)!r}"/>')
+            depth += 1
+        rf = rpy_matrix(self.flange_rpy)
+        ps, rs = self.sensor_in_flange()
+        pay = self.payload
+        i = np.asarray(pay.inertia, float)
+        sx, sy, sz = self.mockup_size
+        imp = f'{_n(solimp)} {_n(solimp)} 0.001 0.5 2'
+        d = ind * depth
+        body += [
+            f'{d}<site name="flange" pos="{_f(self.flange_xyz)}" quat="{_f(matrix_quat(rf))}"/>',
+            f'{d}<body name="ft_adapter" pos="{_f(self.flange_xyz)}" '
+            f'quat="{_f(matrix_quat(rf))}">',
+            f'{d}{ind}{self._mj_inertial(self.adapter)}',
+            f'{d}{ind}<body name="mockup" pos="{_f(ps)}" quat="{_f(matrix_quat(rs))}">',
+            f'{d}{ind * 2}<inertial pos="{_f(pay.com)}" mass="{float(pay.mass)!r}" '
+            f'fullinertia="{_f([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])}"/>',
+            f'{d}{ind * 2}<geom name="mockup_box" type="box" size="{_f([sx / 2, sy / 2, sz / 2])}" '
+            f'pos="0 0 {_n(-sz / 2)}" contype="1" solimp="{imp}"/>',
+            f'{d}{ind * 2}<site name="ft_sensor"/>',
+            f'{d}{ind}</body>',
+            f'{d}</body>']
+        for k in range(len(self.joints)):
+            body.append(f'{ind * (depth - 1 - k)}</body>')
+        return '\n'.join([
+            '<mujoco model="oossim_kr120">',
+            '  <compiler angle="radian"/>',
+            f'  <option timestep="{float(timestep)!r}" integrator="Euler" gravity="{_f(GRAVITY)}"/>',
+            '  <default><geom contype="0" conaffinity="0" condim="1"/></default>',
+            '  <worldbody>',
+            f'    <geom name="wall" type="plane" size="0 0 1" pos="{float(wall_x)!r} 0 0" '
+            f'zaxis="-1 0 0" conaffinity="{int(bool(wall_on))}" solimp="{imp}"/>',
+            *body,
+            '  </worldbody>',
+            '  <sensor>',
+            '    <force name="ft_force" site="ft_sensor"/>',
+            '    <torque name="ft_torque" site="ft_sensor"/>',
+            '  </sensor>',
+            '</mujoco>']) + '\n'

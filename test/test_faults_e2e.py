@@ -1,0 +1,94 @@
+"""Faults through the real graph: a node killed mid-run, safety limits, bad messages."""
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bag_io import read_topics
+from conftest import ROOT, next_domain_id
+
+
+def node_pid(domain: int, name: str) -> int | None:
+    for proc in Path('/proc').glob('[0-9]*'):
+        try:
+            env = (proc / 'environ').read_bytes().split(b'\0')
+            cmd = (proc / 'cmdline').read_bytes().split(b'\0')
+        except OSError:
+            continue
+        if f'ROS_DOMAIN_ID={domain}'.encode() in env and \
+                any(c.endswith(f'lib/oossim_ros/{name}'.encode()) for c in cmd):
+            return int(proc.name)
+    return None
+
+
+def run_and_kill(tmp_path, victim: str, *args: str, duration: float = 2.5):
+    domain = next_domain_id()
+    bag = tmp_path / 'bag'
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration',
+                             str(duration), *args, '--out', str(bag)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, OOSSIM_DOMAIN_ID=str(domain)))
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and sum(f.stat().st_size for f in bag.glob('*.mcap')) < 2e5:
+        time.sleep(0.1)
+    pid = node_pid(domain, victim)
+    assert pid, f'{victim} not found'
+    os.kill(pid, signal.SIGKILL)
+    out, err = proc.communicate(timeout=300)
+    return proc.returncode, out, err, bag
+
+
+def statuses(data):
+    return [m.message for _, m, _ in data['/robot/status']]
+
+
+def test_killed_node_gives_protective_stop_and_recorder_keeps_recording(tmp_path):
+    rc, out, err, bag = run_and_kill(tmp_path, 'tdpa')
+    assert rc == 1 and 'node tdpa died during the run' in err
+    data = read_topics(bag)
+    assert any(s.startswith('protective stop: stale command') for s in statuses(data))
+    # the plant finished the run on its own clock (re-sent steps before the stop repeat stamps)
+    clock = {m.clock.sec * 10**9 + m.clock.nanosec for _, m, _ in data['/clock']}
+    assert len(clock) == 2501
+    v = np.array([m.twist.linear.x for _, m, _ in data['/robot/tcp_twist']])
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                       for _, m, _ in data['/robot/tcp_twist']])
+    assert abs(v[-1]) < 1e-4                       # at rest at the end
+    accel = np.abs(np.diff(v)) / np.diff(stamps)
+    assert accel.max() < 0.5 * 1.5                 # stop_deceleration 0.5 m/s², no jump
+    diag = [m for _, m, _ in data['/diagnostics'] if m.status[0].name == 'robot_plant'][-1]
+    counters = {kv.key: kv.value for kv in diag.status[0].values}
+    assert counters['protective_stops'] == '1'
+
+
+def test_restart_on_failure_resumes_the_run(tmp_path):
+    rc, out, err, bag = run_and_kill(tmp_path, 'delay_channel', '--restart-on-failure',
+                                     duration=3.0)
+    assert 'restarting delay_channel' in err
+    data = read_topics(bag)
+    st = statuses(data)
+    stop = next(i for i, s in enumerate(st) if s.startswith('protective stop'))
+    assert 'running' in st[stop + 1:], st
+    diag = [m for _, m, _ in data['/diagnostics'] if m.status[0].name == 'robot_plant'][-1]
+    counters = {kv.key: kv.value for kv in diag.status[0].values}
+    assert counters['resumes'] == '1'
+    # after the resume the loop is closed again: commands for the last steps were recorded
+    cmd_stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                  for _, m, _ in data['/tdpa/twist']]
+    assert max(cmd_stamps) >= 2.9e9
+
+
+def test_safety_limit_stops_and_names_the_cause(run_sim):
+    r = run_sim('--delay-ms', '50', '--pc', 'off', '--duration', '1.0',
+                '--set', 'robot_plant.max_contact_force=100.0')
+    assert r.returncode == 0, r.stderr
+    data = read_topics(r.bag)
+    st = statuses(data)
+    assert any('safety limit: contact force' in s and 'above the limit 100 N' in s for s in st), st
+    v = np.array([m.twist.linear.x for _, m, _ in data['/robot/tcp_twist']])
+    assert abs(v[-1]) < 1e-4
