@@ -2,7 +2,7 @@
 answers, plus unit tests of the pure helpers.
 
 The graph runs start once per module, in the background (the realtime run alone, then the
-lockstep runs three at a time); each test waits only for the bags it reads.
+lockstep runs two at a time); each test waits only for the bags it reads.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ class Sims:
 
     def _all(self) -> None:
         self._one('realtime')               # alone: its rate must not suffer from the others
-        with ThreadPoolExecutor(3) as pool:
+        with ThreadPoolExecutor(2) as pool:
             for name in RUNS:
                 if name != 'realtime':
                     pool.submit(self._one, name)

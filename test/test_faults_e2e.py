@@ -55,9 +55,10 @@ def test_killed_node_gives_protective_stop_and_recorder_keeps_recording(tmp_path
     # the plant finished the run on its own clock (re-sent steps before the stop repeat stamps)
     clock = {m.clock.sec * 10**9 + m.clock.nanosec for _, m, _ in data['/clock']}
     assert len(clock) == 2501
-    v = np.array([m.twist.linear.x for _, m, _ in data['/robot/tcp_twist']])
-    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
-                       for _, m, _ in data['/robot/tcp_twist']])
+    by_stamp = {m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec: m.twist.linear.x
+                for _, m, _ in data['/robot/tcp_twist']}     # re-sent steps counted once
+    stamps = np.array(sorted(by_stamp))
+    v = np.array([by_stamp[t] for t in stamps])
     assert abs(v[-1]) < 1e-4                       # at rest at the end
     accel = np.abs(np.diff(v)) / np.diff(stamps)
     assert accel.max() < 0.5 * 1.5                 # stop_deceleration 0.5 m/s², no jump

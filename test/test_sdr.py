@@ -86,9 +86,9 @@ def test_halved_y_response_gives_sdr_two_and_a_flat_ellipsoid():
 
 def test_no_half_sine_pushes_gives_none():
     class Bag:   # only what analyze_sdr reads before it decides
+        plant = {'push_profile': 'constant', 'push_schedule': [0.1, 0.1, 20, 0, 0, 0, 0, 0]}
         metadata = {'oossim': {'run_parameters': yaml.safe_dump(
-            {'robot_plant': {'ros__parameters': {'push_profile': 'constant',
-                                                 'push_schedule': [0.1, 0.1, 20, 0, 0, 0, 0, 0]}}})}}
+            {'robot_plant': {'ros__parameters': plant}})}}
     assert analyze_sdr(Bag()) is None
 
 

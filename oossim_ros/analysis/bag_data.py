@@ -473,7 +473,7 @@ class _McapFile:
                 if op == _MESSAGE:
                     if ln < _MSG_HEAD - 9:
                         raise ValueError('message record too short')
-                    off.append(s)
+                    continue
                     chan.append(_U16.unpack_from(raw, s + 9)[0])
                     rlen.append(ln)
                 elif op in (_SCHEMA, _CHANNEL):

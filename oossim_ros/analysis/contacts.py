@@ -172,6 +172,13 @@ def analyze_contacts(bag: Any, params: dict[str, dict[str, Any]]
         else:
             ev = event_figures(s, w, i0, i1, period, np.zeros(0, np.int64), np.zeros((0, 6)),
                                np.zeros(0), after_ns, nxt)
+        # cut by the start or the end of the recording: before/after figures are not the
+        # contact's own
+        ev['complete'] = bool(i0 > 0 and i1 < len(s) - 1)
+        if not ev['complete']:
+            ev['energy_ratio'] = ev['restitution'] = None
+            notes.append(f'contacts: event {j + 1} is cut by the recording '
+                         f'({ev["start_s"]:.3f}-{ev["end_s"]:.3f} s): no energy ratio')
         out['events'].append(ev)
     if events:
         out['peak_force_N'] = max(e['peak_force_N'] for e in out['events'])

@@ -30,8 +30,8 @@ PASSIVITY_TOLERANCE_J = 1e-12   # |W + E_d| below this is floating-point roundin
 class MissingTopic(Exception):
     """Figures that need topics the bag does not hold (``topics`` names them)."""
 
-    def __init__(self, topics: list[str]):
-        super().__init__('missing ' + ', '.join(topics))
+    def __init__(self, topics: list[str], why: str = 'missing'):
+        super().__init__(f"{why} {', '.join(topics)}")
         self.topics = list(topics)
 
 
@@ -85,7 +85,10 @@ def join(bag: Any, *topics: str) -> tuple[np.ndarray, list[np.ndarray]]:
     """Stamps (ns) common to ``topics`` and each topic's ``values`` there."""
     require(bag, *topics)
     names = [resolve(bag, t) for t in topics]
-    return join_arrays([bag.stamp(t) for t in names], [bag.values(t) for t in names])
+    stamps, vals = join_arrays([bag.stamp(t) for t in names], [bag.values(t) for t in names])
+    if len(stamps) == 0:
+        raise MissingTopic(list(topics), 'no common stamps in')
+    return stamps, vals
 
 
 def series(bag: Any, topic: str) -> tuple[np.ndarray, np.ndarray]:

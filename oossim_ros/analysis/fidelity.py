@@ -21,13 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from .. import rotation
 from ..rigid_body import RigidBody
 from .energy import (MissingTopic, control_period, join, join_arrays, present, rotation_matrices,
                      seconds, series)
 
 AXES = ('vx', 'vy', 'vz', 'wx', 'wy', 'wz')
-REFERENCE_SUBSTEPS = 4
+REFERENCE_SUBSTEPS = 1   # one RK4 step per sample: local error ~(ωT)⁵, far below the drift
 
 
 def rms_max(err: np.ndarray) -> tuple[float, float]:
@@ -93,17 +92,31 @@ def xcorr_lag(ref: np.ndarray, sig: np.ndarray, max_lag: int) -> float:
     return float(lags[j] + frac)
 
 
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product (w, x, y, z) row by row (broadcasts)."""
+    aw, ax, ay, az = np.moveaxis(np.asarray(a, float), -1, 0)
+    bw, bx, by, bz = np.moveaxis(np.asarray(b, float), -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], -1)
+
+
+def conjugate(q: np.ndarray) -> np.ndarray:
+    return np.asarray(q, float) * np.array([1.0, -1.0, -1.0, -1.0])
+
+
 def attitude_error(q_a: np.ndarray, q_b: np.ndarray) -> np.ndarray:
-    """Angle (rad) of the rotation between unit quaternions, row by row."""
-    d = np.abs(np.einsum('ij,ij->i', q_a / np.linalg.norm(q_a, axis=1, keepdims=True),
-                         q_b / np.linalg.norm(q_b, axis=1, keepdims=True)))
-    return 2.0 * np.arccos(np.clip(d, 0.0, 1.0))
+    """Angle (rad) of the rotation between two attitudes, row by row
+    (2·atan2(‖vec‖, |w|) of q_a⁻¹ ⊗ q_b: accurate for small angles too)."""
+    r = quat_multiply(conjugate(q_a), q_b)
+    return 2.0 * np.arctan2(np.linalg.norm(r[..., 1:], axis=-1), np.abs(r[..., 0]))
 
 
 def relative_to_start(quat: np.ndarray, q0: np.ndarray) -> np.ndarray:
     """World-frame rotation since the start, q(k) ⊗ q0⁻¹, row by row."""
-    inv = np.array([q0[0], -q0[1], -q0[2], -q0[3]]) / float(q0 @ q0)
-    return np.array([rotation.multiply(q, inv) for q in quat])
+    q0 = np.asarray(q0, float) / np.linalg.norm(q0)
+    return quat_multiply(quat, conjugate(q0))
 
 
 def integrate_reference(wrench: np.ndarray, period: float, sat: dict[str, Any]

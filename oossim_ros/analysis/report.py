@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,6 +21,9 @@ from .energy import (MissingTopic, analyze_energy, node_parameters, present, res
                      series as topic_series)
 from .fidelity import analyze_fidelity
 from .timing import analyze_timing
+
+if TYPE_CHECKING:
+    from .bag_data import BagData
 
 Result = dict[str, Any]
 
@@ -72,7 +75,7 @@ def _sdr(bag: Any, result: Result) -> None:
     result['_sdr'] = obj
 
 
-def analyze_bag(bag: Any) -> Result:
+def analyze_bag(bag: BagData) -> Result:
     """Every figure of one bag (a ``bag_data.BagData``); missing topics skip only the
     parts that need them (listed in ``skipped`` and ``notes``)."""
     params, pnotes = node_parameters(bag)

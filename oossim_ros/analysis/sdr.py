@@ -265,7 +265,8 @@ class SdrResult:
             ax.set_ylabel('SDR')
             ax.set_title(f'{kind} pulses')
             ax.legend(fontsize=8)
-        fig.suptitle(f"SDR per axis (delay {self.meta.get('delay_ms', 0):g} ms)")
+        fig.suptitle(f"SDR per axis (delay {self.meta.get('delay_ms', 0):g} ms, "
+                     f"pc {self.meta.get('pc_mode', '?')})")
         fig.tight_layout()
         paths.append(out / f'{tag}_per_axis.png')
         fig.savefig(paths[-1], dpi=110)
@@ -373,7 +374,12 @@ def _on_grid(bag: Any, name: str, period: float, n: int) -> np.ndarray:
 def inputs_from_bag(bag: Any, settle_steps: int = 0) -> SdrInputs | None:
     """SdrInputs of a BagData (None if its run had no half-sine pushes)."""
     import yaml
-    params = yaml.safe_load(bag.metadata['oossim']['run_parameters'])
+    try:
+        params = yaml.safe_load(bag.metadata['oossim']['run_parameters']) or {}
+    except KeyError:
+        from .bag_data import BagError
+        raise BagError(f'{bag.path}: no run parameters (metadata oossim/run_parameters); '
+                       'not a bag of this project') from None
 
     def node(name: str) -> dict[str, Any]:
         return params.get(name, {}).get('ros__parameters', {})

@@ -178,8 +178,11 @@ class RobotPlantNode(OossimNode):
         self.count('protective_stops')
         self.get_logger().error(f'protective stop at step {self.k}: {cause}')
         self._publish_status()
-        if not latched:     # the loop is dead: the plant steps on its own clock
-            self._stop_timer = self.create_timer(self.p['control_period'], self._on_stop_tick)
+        if not latched:     # the loop is dead: the plant steps on its own, at the run's pace
+            pace = (time.monotonic() - self._start_wall) / max(self.k, 1)
+            period = self.p['control_period'] if self.p['timing'] == 'realtime' else \
+                max(self.p['control_period'], pace)
+            self._stop_timer = self.create_timer(period, self._on_stop_tick)
 
     def _resume(self):
         self.get_logger().warning(f'commands are back at step {self.k}: resuming')

@@ -21,8 +21,9 @@ from std_msgs.msg import String
 from .. import __version__, topics
 from ..parameters import BOOL, DOUBLE, DOUBLE_ARRAY, INT, NODE_PARAMETERS, ParameterError
 
-# Lockstep loses a step if a message is lost: reliable, with room for bursts.
-LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+# Lockstep loses a step if a message is lost: reliable, with room for bursts (a slow
+# reader, e.g. the recorder, loses samples only when a writer's history overflows).
+LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,

@@ -28,8 +28,9 @@ def run_graph(out: Path, passthrough: list[str]) -> Path:
     r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ))
     if r.returncode != 0:
         raise SystemExit(f'run failed ({r.returncode}): {" ".join(cmd)}\n{r.stderr}')
-    print(r.stdout.strip().splitlines()[0] if r.stdout.strip() else '', file=sys.stderr)
-    return Path(r.stdout.strip().splitlines()[-1])
+    lines = r.stdout.strip().splitlines()
+    print('\n'.join(lines[:-1]), file=sys.stderr)     # run_sim's summary
+    return Path(lines[-1])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         for p in result.plot(a.plots):
             print(p, file=sys.stderr)
     if a.json:
+        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps(result.to_json(), indent=1))
     return 0
 

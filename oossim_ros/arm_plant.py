@@ -1,0 +1,776 @@
+"""Industrial-arm robot plant: KR-120-class 6R arm + DC-motor servos + mock-up, two back-ends.
+
+Pure module (numpy + pinocchio + mujoco, no ROS). Same ``Plant`` interface and
+conventions as ``CarrierPlant``: world z up; S = FT sensor origin (fixed to the mock-up,
+the box hangs below it, top face centre at S); twists [v_S, ω] in world axes.
+
+Command path, one control period T (``step``):
+  1. Cartesian set-point of S integrates the held command twist:
+     p_d += v·T, R_d = exp([ω]·T)·R_d; p_d is clipped to the workspace box.
+  2. Differential IK (Pinocchio, on the controller's own joint target q_t, like a robot
+     controller interpolating on its commanded path): one damped-least-squares Newton
+     step on the pose error of S, Δq = Jsᵀ(Js·Jsᵀ + λ²I)⁻¹·e (angular rows scaled by 1 m);
+     λ² = λ_max²·(1 − (w/w₀)²) when the manipulability w = |det Js| falls below w₀
+     (``ik_manipulability_threshold`` × w at the initial pose; Nakamura–Hanafusa).
+     Joint limits: a joint that would pass ``upper/lower ∓ joint_margin`` is clipped there
+     and the others re-solved for the task (least squares); joint speed: the step is
+     scaled uniformly to ``velocity_scale`` × the rated speeds. Whenever the set-point is
+     not reached exactly (clip, scale, singular damping), the set-point is reset to the
+     achieved pose (no wind-up). Every such event is counted in ``limit_events``.
+  3. Latency FIFO of ``latency_periods`` control periods on the joint targets (the
+     controller's interpolation delay).
+  4. Joint servos at the physics rate h = T/substeps (``dc_motor``): armature voltage
+     V = Ke·N·q̇_d + Kp·(q_d − q) + Kd·(q̇_d − q̇) + R·i_g(q_d), q_d ramping over the period
+     with the target rate q̇_d, i_g the current holding the nominal model against gravity
+     (``gravity_feedforward``); voltage and current saturation; exact electrical update;
+     the mean motor torque minus friction acts on the joint.
+  5. Multibody physics, semi-implicit Euler (v += h·a, q += h·v) in both back-ends:
+     * ``mujoco``: MJCF from ``arm_description`` (integrator Euler, the motor torques as
+       ``qfrc_applied``, rotor inertia as joint armature), the same wall as CarrierPlant
+       (plane x = contact_position, normal −x, frictionless, solref converted from K, D
+       [N/m, N·s/m] per unit of the row's diagonal inverse inertia, 4 corner contacts of a
+       face-on box share K, D), MuJoCo force/torque sensors at the S site.
+     * ``pinocchio``: ABA (with armature and the contact/external wrenches as external
+       forces on link 6), a penalty contact: each box corner past the wall gets
+       f = max(0, K/4·p + D/4·ṗ) along −x, applied midway between the corner and the wall
+       (as MuJoCo places the contact point); the flange wrench from Newton–Euler of the
+       mock-up with the accelerations of the same forward pass.
+Outputs are the state at the end of the period; acceleration, wrench and contact come
+from one forward pass at that state with the present motor currents (instantaneous
+torque), so ``tcp_acceleration`` is at the instant of ``flange_wrench``.
+Sign: ``flange_wrench`` is the wrench the mock-up exerts on the flange (sensor axes,
+torque about S): hanging at rest, world force m·g and torque r_com × m·g.
+
+Initial state: IK of ``initial_position``/``initial_orientation`` from ``initial_joints``
+(default: KUKA HOME with A5 = 90°, flange down; S then at (1.35, 0, 1.509)), arm at rest,
+currents at the gravity-holding values, so a zero command holds still from step 0.
+Not modelled: gearbox elasticity, link collisions, hard joint stops (the targets are
+clipped instead).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from . import rotation
+from .arm_description import FLANGE_DOWN, GRAVITY, ArmDescription
+from .dc_motor import DCMotorBank, LatencyFifo, MotorParams, design_gains, kr120_motor_params
+from .plant import Payload, Plant
+
+CONTACT_IMPEDANCE = 1e-3         # constant solimp d of the MuJoCo wall contact
+FACE_CONTACTS = 4                # corner contacts of a face-on box against the plane
+ANGULAR_SCALE = 1.0              # m, angular rows of the IK Jacobian/error
+LIMIT_KEYS = ('workspace', 'joint_position', 'joint_velocity', 'singularity')
+BACKENDS = ('mujoco', 'pinocchio')
+
+DEFAULTS: dict[str, Any] = dict(
+    backend='mujoco',
+    control_period=0.001,            # s
+    substeps=2,                      # physics (and servo) steps per control period
+    mockup_mass=100.0,               # kg
+    mockup_size=(0.6, 0.6, 0.6),     # m, box edges (scalar: cube)
+    mockup_com=(0.0, 0.0, -0.3),     # m, in S
+    mockup_inertia=None,             # kg·m² about the COM, S axes; None: uniform box
+    contact_enabled=True,
+    contact_position=1.665,          # m, world x of the wall (gap 0.015 m at the start)
+    contact_stiffness=2e4,           # N/m
+    contact_damping=50.0,            # N·s/m
+    initial_position=(1.35, 0.0, 1.5),          # m, S in world
+    initial_orientation=(1.0, 0.0, 0.0, 0.0),   # S attitude w, x, y, z
+    initial_joints=FLANGE_DOWN,      # rad, IK seed
+    latency_periods=3,               # controller interpolation latency, periods
+    servo_bandwidth=10.0,            # Hz, designed joint position-loop poles
+    servo_damping=1.0,               # their damping ratio
+    servo_kp=None,                   # V/rad per joint (None: designed)
+    servo_kd=None,                   # V·s/rad per joint (None: designed)
+    gravity_feedforward=True,
+    motors=None,                     # MotorParams (None: kr120_motor_params)
+    workspace_min=(0.7, -1.2, 0.6),  # m, box for the S set-point
+    workspace_max=(2.3, 1.2, 2.2),
+    joint_margin=math.radians(1.0),  # rad, targets kept this far inside the joint range
+    velocity_scale=1.0,              # fraction of the rated joint speeds allowed to the IK
+    ik_damping=0.05,                 # λ_max of the damped least squares
+    ik_manipulability_threshold=0.1,  # w₀ / w(initial pose)
+)
+
+
+# --- parameter checks ------------------------------------------------------------------------
+def _number(name: str, value: Any, lo: float, hi: float, *, open_lo: bool = False) -> float:
+    ok = isinstance(value, (int, float, np.number)) and not isinstance(value, bool)
+    v = float(value) if ok else math.nan
+    if not (math.isfinite(v) and (v > lo if open_lo else v >= lo) and v <= hi):
+        rng = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
+        raise ValueError(f'parameter {name}={value!r} is out of range; allowed: {rng}')
+    return v
+
+
+def _integer(name: str, value: Any, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
+        raise ValueError(f'parameter {name}={value!r} must be an integer in [{lo}, {hi}]')
+    return int(value)
+
+
+def _vector(name: str, value: Any, n: int, bound: float) -> np.ndarray:
+    try:
+        v = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        v = np.full(1, math.nan)
+    if v.size != n or not np.all(np.isfinite(v)) or np.any(np.abs(v) > bound):
+        raise ValueError(f'parameter {name}={value!r} must be {n} finite numbers '
+                         f'in [{-bound:g}, {bound:g}]')
+    return v
+
+
+def _inertia(value: Any, mass: float, size: np.ndarray) -> np.ndarray:
+    if value is None:
+        sx, sy, sz = size
+        return np.diag([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy]) * mass / 12
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        a = np.full(1, math.nan)
+    if a.size == 3:
+        a = np.diag(a.reshape(3))
+    elif a.size == 9:
+        a = a.reshape(3, 3)
+    ok = a.shape == (3, 3) and bool(np.all(np.isfinite(a)))
+    if ok:
+        ok = bool(np.allclose(a, a.T, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(a).max())))
+    if ok:
+        ev = np.linalg.eigvalsh(a)
+        ok = ev[0] > 0 and ev[0] + ev[1] >= ev[2] * (1 - 1e-9)
+    if not ok:
+        raise ValueError(f'parameter mockup_inertia={value!r} must be 3 diagonal or 3x3 '
+                         'symmetric positive definite values (kg*m^2) whose principal '
+                         'moments satisfy the triangle inequality')
+    return a
+
+
+def _twist(value: Any, name: str) -> np.ndarray:
+    t = np.asarray(value, dtype=float).reshape(-1)
+    if t.size != 6 or not np.all(np.isfinite(t)):
+        raise ValueError(f'{name} must be 6 finite numbers [vx, vy, vz, wx, wy, wz]')
+    return t
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """3-vector cross product (np.cross costs ~40 µs a call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def _exp_so3(w: np.ndarray) -> np.ndarray:
+    return pin.exp3(np.asarray(w, float))
+
+
+# --- physics back-ends -----------------------------------------------------------------------
+class _Physics:
+    """Common state of a back-end: joint positions/velocities and the output pass."""
+
+    q: np.ndarray
+    v: np.ndarray
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None: ...
+    def integrate(self, tau: np.ndarray, h: float) -> None: ...
+    def forward(self, tau: np.ndarray) -> None: ...
+
+
+class _MujocoPhysics(_Physics):
+    def __init__(self, desc: ArmDescription, h: float, armature: np.ndarray, wall_x: float,
+                 wall_on: bool, stiffness: float, damping: float):
+        xml = desc.mjcf(timestep=h, armature=armature, wall_x=wall_x, wall_on=wall_on,
+                        solimp=CONTACT_IMPEDANCE)
+        self.model = m = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(m)
+        self._body = m.body('mockup').id
+        self._geom = m.geom('mockup_box').id
+        self._site = m.site('ft_sensor').id
+        self._adr_f = int(m.sensor_adr[m.sensor('ft_force').id])
+        self._adr_t = int(m.sensor_adr[m.sensor('ft_torque').id])
+        # direct solref is per unit of the row's diagonal inverse inertia (efc_diagApprox =
+        # body_invweight0 of the mock-up): see carrier_plant for the derivation
+        a_hat = float(m.body_invweight0[self._body, 0])
+        scale = (1.0 - CONTACT_IMPEDANCE) * a_hat / FACE_CONTACTS
+        solref = (-stiffness * scale, -damping * scale)
+        m.geom_solref[m.geom('wall').id] = solref
+        m.geom_solref[self._geom] = solref
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.data.qpos
+
+    @property
+    def v(self) -> np.ndarray:
+        return self.data.qvel
+
+    def set_state(self, q, v) -> None:
+        self.data.qpos[:] = q
+        self.data.qvel[:] = v
+        self.data.qfrc_applied[:] = 0.0
+
+    def integrate(self, tau, h) -> None:
+        self.data.qfrc_applied[:] = tau
+        mujoco.mj_step(self.model, self.data)
+
+    def forward(self, tau) -> None:
+        self.data.qfrc_applied[:] = tau
+        mujoco.mj_forward(self.model, self.data)
+
+    def set_external_wrench(self, w: np.ndarray) -> None:
+        self.data.xfrc_applied[self._body] = w
+
+    # outputs
+    def sensor_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self.data
+        return d.site_xpos[self._site].copy(), d.site_xmat[self._site].reshape(3, 3).copy()
+
+    def tcp_twist(self) -> np.ndarray:
+        out = np.empty(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site,
+                                 out, 0)
+        return np.concatenate((out[3:], out[:3]))
+
+    def tcp_acceleration(self) -> np.ndarray:
+        out = np.empty(6)
+        mujoco.mj_objectAcceleration(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE,
+                                     self._site, out, 0)
+        return np.concatenate((out[3:] + self.model.opt.gravity, out[:3]))
+
+    def flange_wrench(self) -> np.ndarray:
+        s = self.data.sensordata        # parent (flange) on the mock-up; we report the reverse
+        return -np.concatenate((s[self._adr_f:self._adr_f + 3], s[self._adr_t:self._adr_t + 3]))
+
+    def mockup_com_world(self) -> np.ndarray:
+        return self.data.xipos[self._body].copy()
+
+    def contact_wrench_world(self) -> np.ndarray:
+        m, d = self.model, self.data
+        com = d.xipos[self._body]
+        total, buf = np.zeros(6), np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.efc_address < 0:
+                continue
+            if c.geom2 == self._geom:
+                sign = 1.0                 # mj_contactForce: force of geom1 on geom2
+            elif c.geom1 == self._geom:
+                sign = -1.0
+            else:
+                continue
+            mujoco.mj_contactForce(m, d, i, buf)
+            frame = c.frame.reshape(3, 3)
+            f = sign * (frame.T @ buf[:3])
+            total[:3] += f
+            total[3:] += _cross(c.pos - com, f) + sign * (frame.T @ buf[3:])
+        return total
+
+    def contact_penetration(self) -> tuple[float, int]:
+        d = self.data
+        depth = [-d.contact[i].dist for i in range(d.ncon) if d.contact[i].efc_address >= 0]
+        return (float(np.mean(depth)) if depth else 0.0), len(depth)
+
+
+class _PinocchioPhysics(_Physics):
+    def __init__(self, desc: ArmDescription, armature: np.ndarray, wall_x: float,
+                 wall_on: bool, stiffness: float, damping: float):
+        self.model = pin.buildModelFromXML(desc.urdf())
+        self.model.armature[:] = armature
+        self.data = self.model.createData()
+        self._fid = self.model.getFrameId('ft_sensor')
+        self._jid = self.model.getJointId(desc.joints[-1].name)
+        self._fext = pin.StdVec_Force()
+        self._fext.extend([pin.Force.Zero() for _ in range(self.model.njoints)])
+        self._corners = desc.box_corners()
+        self.payload = desc.payload
+        self.wall_x, self.wall_on = wall_x, wall_on
+        self.k_corner = stiffness / FACE_CONTACTS
+        self.d_corner = damping / FACE_CONTACTS
+        self.q = np.zeros(self.model.nq)
+        self.v = np.zeros(self.model.nv)
+        self._ext = np.zeros(6)
+        self._a = np.zeros(self.model.nv)
+        self._contacts: list[tuple[np.ndarray, float, float]] = []   # (point, force, depth)
+        self._contact_force = np.zeros(3)
+        self._contact_torque_com = np.zeros(3)
+
+    def set_state(self, q, v) -> None:
+        self.q = np.array(q, float)
+        self.v = np.array(v, float)
+
+    def set_external_wrench(self, w: np.ndarray) -> None:
+        self._ext = np.array(w, float)
+
+    def _accel(self, tau: np.ndarray) -> np.ndarray:
+        """Contact + external wrench at the present state, then ABA."""
+        m, d = self.model, self.data
+        pin.forwardKinematics(m, d, self.q, self.v)
+        pin.updateFramePlacement(m, d, self._fid)
+        o_s = d.oMf[self._fid]
+        r_s, p_s = o_s.rotation, o_s.translation
+        com = p_s + r_s @ self.payload.com
+        f_tot = np.zeros(3)
+        t_com = np.zeros(3)
+        self._contacts = []
+        if self.wall_on:
+            pts = p_s + self._corners @ r_s.T
+            depth = pts[:, 0] - self.wall_x
+            hit = depth > 0
+            if hit.any():
+                tw = pin.getFrameVelocity(m, d, self._fid, pin.LOCAL_WORLD_ALIGNED)
+                v_s, w = tw.linear, tw.angular
+                rel = pts[hit] - p_s
+                dep = depth[hit]
+                rate = v_s[0] + w[1] * rel[:, 2] - w[2] * rel[:, 1]      # ẋ of each corner
+                fn = np.maximum(0.0, self.k_corner * dep + self.d_corner * rate)
+                point = pts[hit].copy()
+                point[:, 0] -= 0.5 * dep          # midway between the corner and the wall
+                arm = point - com
+                f_tot = np.array([-fn.sum(), 0.0, 0.0])
+                t_com = np.array([0.0, -(arm[:, 2] * fn).sum(), (arm[:, 1] * fn).sum()])
+                self._contacts = list(zip(point, fn, dep))
+        self._contact_force, self._contact_torque_com = f_tot, t_com
+        f = f_tot + self._ext[:3]
+        t = t_com + self._ext[3:]                      # about the COM
+        o6 = d.oMi[self._jid]
+        t_o = t + _cross(com - o6.translation, f)      # about the link-6 origin
+        rt = o6.rotation.T
+        self._fext[self._jid] = pin.Force(rt @ f, rt @ t_o)
+        return pin.aba(m, d, self.q, self.v, tau, self._fext)
+
+    def integrate(self, tau, h) -> None:
+        a = self._accel(tau)
+        self.v = self.v + h * a
+        self.q = self.q + h * self.v
+
+    def forward(self, tau) -> None:
+        m, d = self.model, self.data
+        self._a = np.array(self._accel(tau))
+        pin.forwardKinematics(m, d, self.q, self.v, self._a)
+        pin.updateFramePlacement(m, d, self._fid)
+        o_s = d.oMf[self._fid]
+        self._r, self._p = o_s.rotation.copy(), o_s.translation.copy()
+        tw = pin.getFrameVelocity(m, d, self._fid, pin.LOCAL_WORLD_ALIGNED)
+        ac = pin.getFrameClassicalAcceleration(m, d, self._fid, pin.LOCAL_WORLD_ALIGNED)
+        self._twist = np.concatenate((tw.linear, tw.angular))
+        self._acc = np.concatenate((ac.linear, ac.angular))
+        # Newton–Euler of the mock-up: the flange's wrench on it (world, about the COM)
+        pay = self.payload
+        r = self._r @ pay.com
+        w, a_s, alpha = self._twist[3:], self._acc[:3], self._acc[3:]
+        a_c = a_s + _cross(alpha, r) + _cross(w, _cross(w, r))
+        i_w = self._r @ pay.inertia @ self._r.T
+        g = np.asarray(GRAVITY)
+        f_fl = pay.mass * a_c - pay.mass * g - self._contact_force - self._ext[:3]
+        t_fl = i_w @ alpha + _cross(w, i_w @ w) - self._contact_torque_com - self._ext[3:]
+        t_fl_s = t_fl + _cross(r, f_fl)                # about S
+        rt = self._r.T
+        self._wrench = -np.concatenate((rt @ f_fl, rt @ t_fl_s))
+        self._com = self._p + r
+
+    def sensor_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._p.copy(), self._r.copy()
+
+    def tcp_twist(self) -> np.ndarray:
+        return self._twist.copy()
+
+    def tcp_acceleration(self) -> np.ndarray:
+        return self._acc.copy()
+
+    def flange_wrench(self) -> np.ndarray:
+        return self._wrench.copy()
+
+    def mockup_com_world(self) -> np.ndarray:
+        return self._com.copy()
+
+    def contact_wrench_world(self) -> np.ndarray:
+        return np.concatenate((self._contact_force, self._contact_torque_com))
+
+    def contact_penetration(self) -> tuple[float, int]:
+        depth = [c[2] for c in self._contacts]
+        return (float(np.mean(depth)) if depth else 0.0), len(depth)
+
+
+# --- the plant -------------------------------------------------------------------------------
+class ArmPlant(Plant):
+    """KR-120-class arm carrying the mock-up; see the module docstring."""
+
+    def __init__(self, **params: Any) -> None:
+        unknown = set(params) - set(DEFAULTS)
+        if unknown:
+            raise ValueError(f'unknown parameter(s) {sorted(unknown)}; known: {sorted(DEFAULTS)}')
+        p = {**DEFAULTS, **params}
+        self.backend = p['backend']
+        if self.backend not in BACKENDS:
+            raise ValueError(f'parameter backend={self.backend!r}; allowed: {BACKENDS}')
+        self.control_period = _number('control_period', p['control_period'], 1e-5, 0.1)
+        self.substeps = _integer('substeps', p['substeps'], 1, 100)
+        self._h = self.control_period / self.substeps
+        mass = _number('mockup_mass', p['mockup_mass'], 0.0, 1e4, open_lo=True)
+        size = p['mockup_size']
+        size = _vector('mockup_size', [size] * 3 if np.ndim(size) == 0 else size, 3, 10.0)
+        if np.any(size <= 0):
+            raise ValueError(f'parameter mockup_size={p["mockup_size"]!r} must be > 0 (m)')
+        com = _vector('mockup_com', p['mockup_com'], 3, 10.0)
+        inertia = _inertia(p['mockup_inertia'], mass, size)
+        com.flags.writeable = inertia.flags.writeable = False
+        self.payload = Payload(mass, com, inertia)
+        self.mockup_size = size
+        self.description = ArmDescription().with_payload(self.payload, size)
+        self.joint_names = self.description.joint_names
+
+        if not isinstance(p['contact_enabled'], (bool, np.bool_)):
+            raise ValueError(f'parameter contact_enabled={p["contact_enabled"]!r} must be a bool')
+        self.contact_enabled = bool(p['contact_enabled'])
+        wall_x = _number('contact_position', p['contact_position'], -1e3, 1e3)
+        self.contact_stiffness = _number('contact_stiffness', p['contact_stiffness'], 0.0, 1e9,
+                                         open_lo=True)
+        self.contact_damping = _number('contact_damping', p['contact_damping'], 0.0, 1e7)
+        self.contact_position = wall_x
+        pos0 = _vector('initial_position', p['initial_position'], 3, 100.0)
+        quat0 = _vector('initial_orientation', p['initial_orientation'], 4, 1e3)
+        if np.linalg.norm(quat0) < 1e-9:
+            raise ValueError('parameter initial_orientation must be a non-zero quaternion '
+                             'w, x, y, z')
+        quat0 = quat0 / np.linalg.norm(quat0)
+        seed = _vector('initial_joints', p['initial_joints'], 6, 10.0)
+        self.latency_periods = _integer('latency_periods', p['latency_periods'], 0, 1000)
+        bw = _number('servo_bandwidth', p['servo_bandwidth'], 0.0, 1e3, open_lo=True)
+        zeta = _number('servo_damping', p['servo_damping'], 0.0, 10.0, open_lo=True)
+        if not isinstance(p['gravity_feedforward'], (bool, np.bool_)):
+            raise ValueError(f'parameter gravity_feedforward={p["gravity_feedforward"]!r} '
+                             'must be a bool')
+        self.gravity_feedforward = bool(p['gravity_feedforward'])
+        motors = p['motors']
+        if motors is None:
+            motors = kr120_motor_params(self.description.velocity_limit)
+        if not isinstance(motors, MotorParams) or motors.n != 6:
+            raise ValueError(f'parameter motors={motors!r} must be a MotorParams of 6 joints')
+        self.motor_params = motors
+        self.workspace_min = _vector('workspace_min', p['workspace_min'], 3, 100.0)
+        self.workspace_max = _vector('workspace_max', p['workspace_max'], 3, 100.0)
+        if np.any(self.workspace_min >= self.workspace_max):
+            raise ValueError(f'parameters workspace_min={p["workspace_min"]!r} / workspace_max='
+                             f'{p["workspace_max"]!r}: need min < max on every axis')
+        if np.any(pos0 < self.workspace_min) or np.any(pos0 > self.workspace_max):
+            raise ValueError(f'parameter initial_position={p["initial_position"]!r} is outside '
+                             'the workspace box workspace_min..workspace_max')
+        self.joint_margin = _number('joint_margin', p['joint_margin'], 0.0, 0.5)
+        self.velocity_scale = _number('velocity_scale', p['velocity_scale'], 0.0, 1.0,
+                                      open_lo=True)
+        self.ik_damping = _number('ik_damping', p['ik_damping'], 0.0, 10.0)
+        w_rel = _number('ik_manipulability_threshold', p['ik_manipulability_threshold'], 0.0,
+                        1.0)
+        d = self.description
+        self._lo = d.lower + self.joint_margin
+        self._hi = d.upper - self.joint_margin
+        self._qd_max = d.velocity_limit * self.velocity_scale
+
+        # controller model (nominal payload = the true one), Pinocchio
+        self._cm = pin.buildModelFromXML(d.urdf())
+        self._cm.armature[:] = motors.armature
+        self._cd = self._cm.createData()
+        self._cfid = self._cm.getFrameId('ft_sensor')
+
+        q0 = self._solve_ik(pos0, rotation.to_matrix(quat0), seed)
+        self._r0_quat = quat0
+        corners = pos0 + d.box_corners() @ rotation.to_matrix(quat0).T
+        front = float(np.max(corners[:, 0]))
+        if self.contact_enabled and wall_x < front:
+            raise ValueError(f'parameter contact_position={wall_x!r} is inside the mock-up at '
+                             f'start; allowed: >= {front:g} m (front face x)')
+        self._w0 = w_rel * self._manipulability(self._jacobian(q0))
+
+        # servo gains
+        mass_q0 = pin.crba(self._cm, self._cd, q0)
+        mass_q0 = np.triu(mass_q0) + np.triu(mass_q0, 1).T
+        kp_d, kd_d = design_gains(motors, np.diag(mass_q0), bw, zeta)
+        kp = kp_d if p['servo_kp'] is None else _vector('servo_kp', p['servo_kp'], 6, 1e9)
+        kd = kd_d if p['servo_kd'] is None else _vector('servo_kd', p['servo_kd'], 6, 1e9)
+        if np.any(kp <= 0) or np.any(motors.emf_constant * motors.gear_ratio + kd <= 0):
+            raise ValueError('servo gains: need servo_kp > 0 and servo_kd > -Ke*N (positive '
+                             'total velocity gain)')
+        self.motors = DCMotorBank(motors, kp, kd)
+        self._check_servo_stability(mass_q0)
+
+        # physics
+        if self.backend == 'mujoco':
+            self.physics: _Physics = _MujocoPhysics(d, self._h, motors.armature, wall_x,
+                                                    self.contact_enabled,
+                                                    self.contact_stiffness,
+                                                    self.contact_damping)
+        else:
+            self.physics = _PinocchioPhysics(d, motors.armature, wall_x, self.contact_enabled,
+                                             self.contact_stiffness, self.contact_damping)
+        self.limit_events: dict[str, int] = {k: 0 for k in LIMIT_KEYS}
+        self._k = 0
+        self._ext = np.zeros(6)
+        self._start(q0, np.zeros(6))
+
+    # --- kinematics helpers (controller model) ----------------------------------------------
+    def _fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pin.forwardKinematics(self._cm, self._cd, q)
+        pin.updateFramePlacement(self._cm, self._cd, self._cfid)
+        o = self._cd.oMf[self._cfid]
+        return o.translation.copy(), o.rotation.copy()
+
+    def _jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(6, 6) [v_S; ω] world-axes Jacobian of S (also updates the placement)."""
+        pin.computeJointJacobians(self._cm, self._cd, q)
+        pin.updateFramePlacement(self._cm, self._cd, self._cfid)
+        return pin.getFrameJacobian(self._cm, self._cd, self._cfid, pin.LOCAL_WORLD_ALIGNED)
+
+    @staticmethod
+    def _scaled(j: np.ndarray) -> np.ndarray:
+        js = j.copy()
+        js[3:] *= ANGULAR_SCALE
+        return js
+
+    def _manipulability(self, j: np.ndarray) -> float:
+        return abs(float(np.linalg.det(self._scaled(j))))
+
+    def _pose_error(self, p_d, r_d, q=None) -> np.ndarray:
+        """[p_d − p; log(R_d·Rᵀ)] of S at q (None: the placement last computed)."""
+        if q is None:
+            o = self._cd.oMf[self._cfid]
+            p, r = o.translation, o.rotation
+        else:
+            p, r = self._fk(q)
+        return np.concatenate((p_d - p, ANGULAR_SCALE * pin.log3(r_d @ r.T)))
+
+    def _solve_ik(self, p_d, r_d, seed) -> np.ndarray:
+        q = np.clip(np.asarray(seed, float), self._lo, self._hi)
+        for _ in range(200):
+            js = self._scaled(self._jacobian(q))
+            e = self._pose_error(p_d, r_d, None)
+            if np.linalg.norm(e) < 1e-13:
+                break
+            dq = js.T @ np.linalg.solve(js @ js.T + 1e-10 * np.eye(6), e)
+            q = q + dq
+        err = np.linalg.norm(self._pose_error(p_d, r_d, q))
+        if err > 1e-9 or np.any(q < self._lo) or np.any(q > self._hi):
+            raise ValueError(f'initial_position/initial_orientation not reachable from '
+                             f'initial_joints within the joint limits (IK error {err:.2e}, '
+                             f'q = {np.round(np.degrees(q), 2).tolist()} deg)')
+        return q
+
+    def _ik_step(self, q: np.ndarray, p_d: np.ndarray, r_d: np.ndarray) -> tuple[np.ndarray, bool]:
+        """One DLS step from target q toward the set-point; (q_new, exact)."""
+        j = self._jacobian(q)
+        js = self._scaled(j)
+        e = self._pose_error(p_d, r_d, None)
+        w = self._manipulability(j)
+        lam2 = 0.0
+        if w < self._w0:
+            lam2 = self.ik_damping ** 2 * (1.0 - (w / self._w0) ** 2)
+            self.limit_events['singularity'] += 1
+        dq = js.T @ np.linalg.solve(js @ js.T + lam2 * np.eye(6), e)
+        exact = lam2 == 0.0
+        q_new = q + dq
+        free = np.ones(6, bool)
+        for _ in range(6):                      # clip at the limits, re-solve the others
+            out = free & ((q_new < self._lo) | (q_new > self._hi))
+            if not out.any():
+                break
+            exact = False
+            self.limit_events['joint_position'] += 1
+            q_new[out] = np.clip(q_new[out], self._lo[out], self._hi[out])
+            free &= ~out
+            if not free.any():
+                break
+            rest = e - js[:, ~free] @ (q_new[~free] - q[~free])
+            sub = js[:, free]
+            q_new[free] = q[free] + np.linalg.lstsq(sub, rest, rcond=None)[0]
+        q_new = np.clip(q_new, self._lo, self._hi)
+        dq = q_new - q
+        ratio = float(np.max(np.abs(dq) / (self._qd_max * self.control_period)))
+        if ratio > 1.0:
+            self.limit_events['joint_velocity'] += 1
+            q_new = q + dq / ratio
+            exact = False
+        return q_new, exact
+
+    # --- start / reset ------------------------------------------------------------------
+    def _start(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """State (q, q̇) now, IK/FIFO consistent with moving on at q̇, motor currents at the
+        steady values, outputs computed."""
+        n, T = self.latency_periods, self.control_period
+        self.physics.set_state(q, qd)
+        tau = pin.rnea(self._cm, self._cd, q, qd, np.zeros(6))
+        self.motors.set_current_for_torque(tau, qd)
+        p, r = self._fk(q)
+        if np.any(qd):
+            twist = self._jacobian(q) @ qd
+            p_d = p + twist[:3] * n * T
+            r_d = _exp_so3(twist[3:] * n * T) @ r
+            q_t = self._solve_ik(p_d, r_d, q + qd * n * T) if n else q.copy()
+        else:
+            p_d, r_d, q_t = p, r, q.copy()
+        self._p_d, self._r_d, self._q_t = p_d, r_d, q_t
+        rate = (q_t - q) / (n * T) if n else qd.copy()
+        self.fifo = LatencyFifo(n)
+        self.fifo.fill_with([(q + (q_t - q) * (j / n), rate) for j in range(n)])
+        self._servo_target = (q.copy(), qd.copy())
+        self.physics.forward(self.motors.joint_torque(qd))
+
+    def _check_servo_stability(self, mass: np.ndarray) -> None:
+        """The sampled servo loop (linearised at the initial pose: motor, exact electrical
+        update, mean torque, semi-implicit Euler, Coulomb slope) must be stable with Kp
+        doubled."""
+        mp, bank, h = self.motor_params, self.motors, self._h
+        x = h / mp.electrical_time_constant
+        phi = np.exp(-x)
+        frac = -np.expm1(-x) / x
+        minv = np.linalg.inv(mass)
+        z = np.zeros((6, 6))
+        for kp_scale in (1.0, 2.0):
+            iq = -np.diag(kp_scale * bank.kp / mp.resistance)
+            iv = -np.diag((bank.kd + mp.emf_constant * mp.gear_ratio) / mp.resistance)
+            g = np.diag(mp.torque_gain)
+            b = np.diag(mp.viscous + mp.coulomb / mp.coulomb_velocity)
+            # torque = g·(frac·i + (1−frac)·(iq·q + iv·v)) − b·v
+            tq = g @ np.diag(1 - frac) @ iq
+            tv = g @ np.diag(1 - frac) @ iv - b
+            ti = g @ np.diag(frac)
+            vq, vv, vi = h * minv @ tq, np.eye(6) + h * minv @ tv, h * minv @ ti
+            a = np.block([
+                [np.eye(6) + h * vq, h * vv, h * vi],
+                [vq, vv, vi],
+                [np.diag(1 - phi) @ iq, np.diag(1 - phi) @ iv, np.diag(phi) + z]])
+            rho = float(np.max(np.abs(np.linalg.eigvals(a))))
+            if rho >= 1.0:
+                raise ValueError(f'servo gains servo_kp/servo_kd (or servo_bandwidth) unstable '
+                                 f'for the physics step {h:g} s with Kp x{kp_scale:g} '
+                                 f'(spectral radius {rho:.4f}); lower the gains or raise '
+                                 'substeps')
+
+    # --- Plant API ------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self._k * self.control_period
+
+    @property
+    def step_count(self) -> int:
+        return self._k
+
+    @property
+    def servo_gains(self) -> dict[str, np.ndarray]:
+        return dict(kp=self.motors.kp.copy(), kd=self.motors.kd.copy())
+
+    def set_velocity(self, twist6: Sequence[float]) -> None:
+        """Joints move so that S has ``twist6`` now; set-point, IK and latency pipeline are
+        restarted consistently (moving on at that twist), motor currents steady."""
+        twist = _twist(twist6, 'twist6')
+        q = np.array(self.physics.q)
+        qd = np.linalg.solve(self._jacobian(q), twist)
+        if np.any(np.abs(qd) > self._qd_max):
+            raise ValueError(f'set_velocity: twist {twist.tolist()} needs joint speeds '
+                             f'{np.round(qd, 3).tolist()} rad/s beyond the limits '
+                             f'{np.round(self._qd_max, 3).tolist()}')
+        self._start(q, qd)
+
+    def _servo_period(self, q_s: np.ndarray, qd_s: np.ndarray) -> None:
+        """Run the servos and physics for one period from target q_s at rate qd_s."""
+        ph, bank, h = self.physics, self.motors, self._h
+        v_ff = 0.0
+        if self.gravity_feedforward:
+            g = pin.computeGeneralizedGravity(self._cm, self._cd, q_s + qd_s * 0.5 *
+                                              self.control_period)
+            v_ff = bank.holding_voltage(g)
+        for j in range(self.substeps):
+            q, v = np.array(ph.q), np.array(ph.v)
+            volt = bank.command_voltage(q_s + qd_s * (j * h), qd_s, q, v, v_ff)
+            ph.integrate(bank.advance(volt, v, h), h)
+        self._servo_target = (q_s + qd_s * self.control_period, qd_s)
+        ph.forward(bank.joint_torque(np.array(ph.v)))
+        self._k += 1
+
+    def step(self, cmd_twist6: Sequence[float]) -> None:
+        """Advance one control period T with the command twist of S held."""
+        cmd = _twist(cmd_twist6, 'cmd_twist6')
+        T = self.control_period
+        p_d = self._p_d + cmd[:3] * T
+        r_d = _exp_so3(cmd[3:] * T) @ self._r_d
+        clipped = np.clip(p_d, self.workspace_min, self.workspace_max)
+        if np.any(clipped != p_d):
+            self.limit_events['workspace'] += 1
+            p_d = clipped
+        q_old = self._q_t
+        q_new, exact = self._ik_step(q_old, p_d, r_d)
+        if not exact:                      # the set-point follows what is achievable
+            p_d, r_d = self._fk(q_new)
+        self._p_d, self._r_d, self._q_t = p_d, r_d, q_new
+        q_s, qd_s = self.fifo.push((q_old, (q_new - q_old) / T))
+        self._servo_period(q_s, qd_s)
+
+    def step_joints(self, q_target: Sequence[float], qd_target: Sequence[float] | None = None
+                    ) -> None:
+        """Advance one period with a direct joint target (bypassing the IK, through the
+        latency FIFO): the servos track q_target (held, rate qd_target, default 0). Targets
+        beyond the joint limits are clipped and counted; the Cartesian set-point follows."""
+        qt = _vector('q_target', q_target, 6, 100.0)
+        qdt = np.zeros(6) if qd_target is None else _vector('qd_target', qd_target, 6, 1e3)
+        clipped = np.clip(qt, self._lo, self._hi)
+        if np.any(clipped != qt):
+            self.limit_events['joint_position'] += 1
+        self._q_t = clipped
+        self._p_d, self._r_d = self._fk(clipped)
+        q_s, qd_s = self.fifo.push((clipped, qdt))
+        self._servo_period(q_s, qd_s)
+
+    def set_external_wrench(self, wrench_world: Sequence[float]) -> None:
+        """Extra push on the mock-up COM, [f, τ] world axes (held until changed)."""
+        self._ext = _twist(wrench_world, 'wrench_world')
+        self.physics.set_external_wrench(self._ext)
+
+    def joint_positions(self) -> np.ndarray:
+        return np.array(self.physics.q)
+
+    def joint_velocities(self) -> np.ndarray:
+        return np.array(self.physics.v)
+
+    def joint_targets(self) -> tuple[np.ndarray, np.ndarray]:
+        """Servo target at the end of the last period (after the latency) and its rate."""
+        return self._servo_target[0].copy(), self._servo_target[1].copy()
+
+    def motor_currents(self) -> np.ndarray:
+        return self.motors.current.copy()
+
+    def motor_voltages(self) -> np.ndarray:
+        return self.motors.voltage.copy()
+
+    def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        p, r = self.physics.sensor_pose()
+        return p, rotation.from_matrix(r)
+
+    def tcp_twist(self) -> np.ndarray:
+        return self.physics.tcp_twist()
+
+    def tcp_acceleration(self) -> np.ndarray:
+        """[a_S; α] of S (world axes), gravity excluded, at the instant of flange_wrench()."""
+        return self.physics.tcp_acceleration()
+
+    def setpoint_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Integrated Cartesian set-point of S: position (3,) m, quaternion w, x, y, z."""
+        return self._p_d.copy(), rotation.from_matrix(self._r_d)
+
+    def flange_wrench(self) -> np.ndarray:
+        return self.physics.flange_wrench()
+
+    def mockup_com_world(self) -> np.ndarray:
+        return self.physics.mockup_com_world()
+
+    def contact_wrench_world(self) -> np.ndarray:
+        return self.physics.contact_wrench_world()
+
+    def contact_penetration(self) -> tuple[float, int]:
+        """Mean penetration (m) of the active mock-up contacts and their number."""
+        return self.physics.contact_penetration()
+
+
+__all__ = ['ArmPlant', 'DEFAULTS', 'LIMIT_KEYS']
