@@ -20,10 +20,11 @@ Command path, one control period T (``step``):
   3. Latency FIFO of ``latency_periods`` control periods on the joint targets (the
      controller's interpolation delay).
   4. Joint servos at the physics rate h = T/substeps (``dc_motor``): armature voltage
-     V = Ke·N·q̇_d + Kp·(q_d − q) + Kd·(q̇_d − q̇) + R·i_g(q_d), q_d ramping over the period
-     with the target rate q̇_d, i_g the current holding the nominal model against gravity
-     (``gravity_feedforward``); voltage and current saturation; exact electrical update;
-     the mean motor torque minus friction acts on the joint.
+     V = Ke·N·q̇_d + Kp·(q_d − q) + Kd·(q̇_d − q̇) + R·i_ff, q_d ramping over the period
+     with the target rate q̇_d; i_ff the current of the nominal gravity torque at the
+     target (``gravity_feedforward``) plus the friction model at q̇_d
+     (``friction_feedforward``); voltage and current saturation; exact electrical
+     update; the mean motor torque minus friction acts on the joint.
   5. Multibody physics, semi-implicit Euler (v += h·a, q += h·v) in both back-ends:
      * ``mujoco``: MJCF from ``arm_description`` (integrator Euler, the motor torques as
        ``qfrc_applied``, rotor inertia as joint armature), the same wall as CarrierPlant
@@ -89,7 +90,8 @@ DEFAULTS: dict[str, Any] = dict(
     servo_damping=1.0,               # their damping ratio
     servo_kp=None,                   # V/rad per joint (None: designed)
     servo_kd=None,                   # V·s/rad per joint (None: designed)
-    gravity_feedforward=True,
+    gravity_feedforward=True,        # voltage feed-forward R·i of the nominal gravity torque
+    friction_feedforward=True,       # … and of the friction model at the target speed
     motors=None,                     # MotorParams (None: kr120_motor_params)
     workspace_min=(0.7, -1.2, 0.6),  # m, box for the S set-point
     workspace_max=(2.3, 1.2, 2.2),
@@ -446,6 +448,10 @@ class ArmPlant(Plant):
             raise ValueError(f'parameter gravity_feedforward={p["gravity_feedforward"]!r} '
                              'must be a bool')
         self.gravity_feedforward = bool(p['gravity_feedforward'])
+        if not isinstance(p['friction_feedforward'], (bool, np.bool_)):
+            raise ValueError(f'parameter friction_feedforward={p["friction_feedforward"]!r} '
+                             'must be a bool')
+        self.friction_feedforward = bool(p['friction_feedforward'])
         motors = p['motors']
         if motors is None:
             motors = kr120_motor_params(self.description.velocity_limit)
@@ -677,11 +683,13 @@ class ArmPlant(Plant):
     def _servo_period(self, q_s: np.ndarray, qd_s: np.ndarray) -> None:
         """Run the servos and physics for one period from target q_s at rate qd_s."""
         ph, bank, h = self.physics, self.motors, self._h
-        v_ff = 0.0
+        tau_ff = np.zeros(6)
         if self.gravity_feedforward:
-            g = pin.computeGeneralizedGravity(self._cm, self._cd, q_s + qd_s * 0.5 *
-                                              self.control_period)
-            v_ff = bank.holding_voltage(g)
+            tau_ff += pin.computeGeneralizedGravity(self._cm, self._cd, q_s + qd_s * 0.5 *
+                                                    self.control_period)
+        if self.friction_feedforward:
+            tau_ff += bank.friction(qd_s)
+        v_ff = bank.holding_voltage(tau_ff)
         for j in range(self.substeps):
             q, v = np.array(ph.q), np.array(ph.v)
             volt = bank.command_voltage(q_s + qd_s * (j * h), qd_s, q, v, v_ff)

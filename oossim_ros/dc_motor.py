@@ -9,8 +9,8 @@ the joint. The rotor inertia enters the multibody model as the joint armature N�
 
 Voltage law (the drive), per physics substep from the sampled state:
     V = Ke·N·q̇_d + Kp·(q_d − q) + Kd·(q̇_d − q̇) + V_ff,   |V| ≤ V_max
-with V_ff an optional extra feed-forward (the plant uses R·i_g: the current that holds the
-arm against gravity at the target). The velocity feed-forward Ke·N·q̇_d cancels the
+with V_ff an optional extra feed-forward (the plant uses R·i_ff: the current of the
+nominal gravity torque and of the friction model at the target). The velocity feed-forward Ke·N·q̇_d cancels the
 back-EMF of the commanded motion, so a constant velocity is tracked without error.
 Rewritten as V = Ke·N·q̇ + Kp·e + (Ke·N + Kd)·ė, the loop damping is the total velocity
 gain Ke·N + Kd (> 0); a negative Kd (down to −Ke·N) means partial back-EMF compensation,
@@ -192,10 +192,11 @@ class DCMotorBank:
         """Instantaneous joint torque from the present current and joint speed."""
         return self.p.torque_gain * self.current - self.friction(qd)
 
-    def holding_voltage(self, tau_joint, qd=0.0) -> np.ndarray:
-        """Steady voltage giving the joint torque ``tau_joint`` at joint speed ``qd``."""
+    def holding_voltage(self, tau_joint) -> np.ndarray:
+        """R·i of the steady current giving the motor-side joint torque ``tau_joint`` (the
+        back-EMF part, Ke·N·q̇, is the law's velocity feed-forward)."""
         p = self.p
-        return p.resistance * np.asarray(tau_joint) / p.torque_gain + p.emf_constant * p.gear_ratio * qd
+        return p.resistance * np.asarray(tau_joint) / p.torque_gain
 
     def set_current_for_torque(self, tau_joint, qd) -> None:
         """Electrical steady state that produces ``tau_joint`` (motor side, before friction

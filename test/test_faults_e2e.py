@@ -93,3 +93,58 @@ def test_safety_limit_stops_and_names_the_cause(run_sim):
     assert any('safety limit: contact force' in s and 'above the limit 100 N' in s for s in st), st
     v = np.array([m.twist.linear.x for _, m, _ in data['/robot/tcp_twist']])
     assert abs(v[-1]) < 1e-4
+
+
+def test_bad_messages_are_rejected_counted_and_never_integrated(tmp_path, run_sim):
+    """NaN, Inf, absurd magnitudes, a wrong frame_id and old stamps injected on
+    ft_sensor/wrench during a lockstep run: every one rejected and counted in diagnostics,
+    and the loop's data identical to a clean run with the same seed."""
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from oossim_ros.nodes.runtime import LOOP_QOS
+    domain = next_domain_id()
+    bag = tmp_path / 'dirty'
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '1.5',
+                             '--seed', '7', '--out', str(bag)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, OOSSIM_DOMAIN_ID=str(domain)))
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    sent = 0
+    try:
+        node = rclpy.create_node('injector', context=ctx)
+        pub = node.create_publisher(WrenchStamped, 'ft_sensor/wrench', LOOP_QOS)
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and \
+                sum(f.stat().st_size for f in bag.glob('*.mcap')) < 1e5:
+            time.sleep(0.1)
+        bad = [(float('nan'), 'world'), (float('inf'), 'world'), (1e12, 'world'),
+               (5.0, 'ft_sensor'), (5.0, 'world')]      # the last: valid, but long past
+        for i in range(20):
+            value, frame = bad[i % len(bad)]
+            m = WrenchStamped()
+            m.header.frame_id = frame
+            m.header.stamp.nanosec = 1_000_000 * (i % 3)      # steps 0..2: long past
+            m.wrench.force.x = value
+            pub.publish(m)
+            sent += 1
+            time.sleep(0.02)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+    proc.communicate(timeout=300)
+    assert proc.returncode == 0
+    clean = run_sim('--duration', '1.5', '--seed', '7', name='clean')
+    dirty, ref = read_topics(bag), read_topics(clean.bag)
+    for topic in ('/satellite/twist', '/tdpa/twist', '/tdpa/energy', '/robot/tcp_pose'):
+        assert [r for _, _, r in dirty[topic]] == [r for _, _, r in ref[topic]], topic
+    counts = {}
+    for _, m, _ in dirty['/diagnostics']:
+        if m.status[0].name in ('satellite_dynamics', 'tdpa'):
+            counts[m.status[0].name] = {kv.key: int(kv.value) for kv in m.status[0].values}
+    for node in ('satellite_dynamics', 'tdpa'):
+        c = counts[node]
+        assert c['rejected_invalid:ft_sensor/wrench'] == 12, c      # NaN, Inf, 1e12
+        assert c['rejected_frame:ft_sensor/wrench'] == 4, c
+        assert c['stale_inputs'] >= 4, c
+    assert sent == 20

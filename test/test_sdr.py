@@ -114,9 +114,12 @@ def test_print_schedule_is_the_config_block(capsys):
 
 # --- through the graph ------------------------------------------------------------------------
 SHORT = ('[0.2, 0.005, 40, 0, 0, 0, 0, 0, 0.35, 0.051, 40, 0, 0, 0, 0, 0]', '0.5')
+ENDS = sdr_schedule(durations=(0.005, 0.051))     # the 5 and 51 ms pulses, every axis
 RUNS = {
     'zero': ['--scenario', 'sdr'],
-    'delay_off': ['--scenario', 'sdr', '--delay-ms', '20', '--pc', 'off'],
+    'delay_off': ['--scenario', 'sdr', '--delay-ms', '20', '--pc', 'off',
+                  '--set', f'robot_plant.push_schedule={ENDS}',
+                  '--set', f'robot_plant.duration={schedule_duration(ENDS)}'],
     # standard TDPA, short: one 5 ms and one 51 ms force pulse along x
     'delay_std': ['--scenario', 'sdr', '--delay-ms', '20',
                   '--set', f'robot_plant.push_schedule={SHORT[0]}',
@@ -128,6 +131,8 @@ RUNS = {
 def bags(tmp_path_factory):
     """The three runs in parallel (own ROS domain each); {name: BagData}."""
     base = tmp_path_factory.mktemp('sdr')
+    # bring the venv up to date once, so that the parallel runs do not all reinstall
+    subprocess.run(['bash', '-c', f'. {ROOT}/scripts/venv.sh'], check=True)
     procs = {}
     for name, args in RUNS.items():
         env = dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id()))

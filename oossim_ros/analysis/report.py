@@ -218,8 +218,9 @@ def format_table(result: Result) -> str:
         out += _key_values(_flatten(result['energy']))
     if 'contacts' in result:
         c = result['contacts']
-        out.append(f"== contacts ({c['count']} from {c['source']}, on {_fmt(c['on_threshold_N'])} N,"
-                   f" off {_fmt(c['off_threshold_N'])} N, min gap {_fmt(c['min_gap_s'])} s) ==")
+        out.append(f"== contacts ({c['count']} from {c['source']}, "
+                   f"on {_fmt(c['on_threshold_N'])} N, off {_fmt(c['off_threshold_N'])} N, "
+                   f"min gap {_fmt(c['min_gap_s'])} s) ==")
         rows = [[str(i + 1)] + [_fmt(ev.get(k)) for _, k in EVENT_COLUMNS]
                 for i, ev in enumerate(c['events'])]
         out += _grid(['#'] + [h for h, _ in EVENT_COLUMNS], rows)

@@ -9,7 +9,7 @@ the pulse direction û = Δv_ideal/|Δv_ideal|
 
 Samples (step k has stamp k·T; ground-truth wrench sample k = the mean push over
 [(k−1)T, kT], as robot_plant reports it):
-  * k0 = round(t0/T): the last sample before the pulse; baseline of every velocity;
+  * k0 = ⌊t0/T⌋: the last sample before the pulse; baseline of every velocity;
   * ke = ceil((t0 + ε)/T): the first sample at or after the pulse's end; the pulse lies
     entirely in samples k0+1 … ke, so P = T·Σ_{k0<k≤ke} w(k) (exact for the scripted push);
   * satellite Δv1 = v1(ke) − v1(k0) (v1(ke) has integrated the whole measured wrench);
@@ -311,7 +311,7 @@ def compute_sdr(inp: SdrInputs) -> SdrResult:
     n = len(inp.wrench)
     results: list[PulseResult] = []
     for i, (t0, eps, w) in enumerate(inp.pulses):
-        k0 = int(round(t0 / T))
+        k0 = int(math.floor(t0 / T + 1e-9))
         ke = int(math.ceil((t0 + eps) / T - 1e-9))
         km = ke + 1 + inp.settle_steps
         if km >= n:

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .energy import MissingTopic, control_period, join_arrays, present, resolve
+from .energy import control_period, join_arrays, present, resolve
 
 LATE_FACTOR = 1.5
 SKIP_RATE_TOPICS = ('/diagnostics', '/oossim/parameters')
@@ -122,7 +122,3 @@ def analyze_timing(bag: Any, params: dict[str, dict[str, Any]]) -> tuple[dict[st
                            'steps_per_wall_second': wall.get('steps_per_wall_second'),
                            'wall_time_ms': wall.get('wall_time_ms')}
     return out, notes
-
-
-__all__ = ['analyze_timing', 'rate_figures', 'latency_figures', 'late_periods',
-           'plant_diagnostics', 'MissingTopic']

@@ -7,7 +7,7 @@ from geometry_msgs.msg import (AccelStamped, PoseStamped, TwistStamped, Vector3S
                                WrenchStamped)
 
 _NS = 1_000_000_000
-MAX_ABS = 1e9   # larger magnitudes are absurd in every field of the graph
+MAX_ABS = 1e6   # larger magnitudes (N, m/s, m, ...) are absurd in every field of the graph
 
 
 def stamp_ns(msg) -> int:

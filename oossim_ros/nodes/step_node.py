@@ -50,7 +50,9 @@ class StepNode(OossimNode):
                        (value if isinstance(value, tuple) else (value,))):
                 self.count(f'rejected_invalid:{slot}')
                 return
-            for stamp, values in g.sync.add(slot, messages.stamp_ns(msg), value):
+            done = g.sync.add(slot, messages.stamp_ns(msg), value)
+            self.counters['stale_inputs'] = sum(x.sync.stale for x in self._groups.values())
+            for stamp, values in done:
                 if not values:          # repeat of the last step: re-send its result
                     self.count('duplicates')
                 else:
@@ -69,6 +71,5 @@ class StepNode(OossimNode):
 
     def on_shutdown(self) -> None:
         last = [g.sync.last_stamp for g in self._groups.values() if g.sync.last_stamp is not None]
-        self.counters['stale_inputs'] = sum(g.sync.stale for g in self._groups.values())
         if last:
             self.maybe_publish_diagnostics(max(last), force=True)

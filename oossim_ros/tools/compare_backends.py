@@ -4,7 +4,8 @@
 
 Scenarios (seed 002's method: same scenario, same controller, same machine):
   free     : a smooth (minimum-jerk) 1.1 s move of S by (0.2, 0, 0.1) m and
-             (0, 0.1, 0.2) rad (peak acceleration ≈ 1 m/s²), then 0.4 s hold;
+             (0, 0.1, 0.2) rad (peak acceleration ≈ 1 m/s²), then 0.4 s hold; a push
+             on the COM during 0.4–0.7 s (the FT compensation must give it back);
   contact  : approach the wall at 0.05 m/s for 0.8 s (gap 15 mm), hold 0.4 s;
   vibration: joint A3 (elbow) commanded q0 ± 50° on alternate control steps with the
              seed's PD gains P = 200, D = 2 applied to the *armature voltage*
@@ -53,12 +54,19 @@ def free_profile(t: float) -> np.ndarray:
 
 
 def record(plant: ArmPlant, command: Callable[[int], np.ndarray], steps: int,
-           comp: FtCompensation | None = None) -> dict[str, np.ndarray]:
-    """Step ``plant`` with command(k) and record its outputs after every step."""
+           comp: FtCompensation | None = None,
+           push: Callable[[int], np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """Step ``plant`` with command(k) (and the external wrench push(k) on the COM) and
+    record its outputs after every step; ``residual`` = compensated FT wrench − contact
+    wrench − push."""
     out: dict[str, list] = {k: [] for k in ('pos', 'rot', 'twist', 'acc', 'q', 'qd',
                                             'contact', 'wrench', 'residual', 'pen')}
     t0 = time.perf_counter()
+    ext = np.zeros(6)
     for k in range(steps):
+        if push is not None:
+            ext = np.asarray(push(k), float)
+            plant.set_external_wrench(ext)
         plant.step(command(k))
         pos, quat = plant.tcp_pose()
         r = rotation.to_matrix(quat)
@@ -73,10 +81,12 @@ def record(plant: ArmPlant, command: Callable[[int], np.ndarray], steps: int,
         out['pen'].append(plant.contact_penetration()[0])
         if comp is not None:
             out['residual'].append(comp.contact_wrench(out['wrench'][-1], r, out['twist'][-1],
-                                                       out['acc'][-1]) - out['contact'][-1])
+                                                       out['acc'][-1]) - out['contact'][-1]
+                                   - ext)
     wall = time.perf_counter() - t0
     res = {k: np.array(v) for k, v in out.items()}
     res['rate'] = np.array(steps / wall)
+    res['events'] = dict(plant.limit_events)
     return res
 
 
@@ -85,10 +95,18 @@ def compensator(plant: ArmPlant) -> FtCompensation:
     return FtCompensation(pay.mass, pay.com, pay.inertia, [0.0, 0.0, -9.81])
 
 
-def free_motion(backend: str, **kw) -> dict[str, np.ndarray]:
+FREE_PUSH = np.array([0.0, 20.0, -10.0, 2.0, 0.0, -1.0])   # N, N·m on the COM, 0.4–0.7 s
+
+
+def free_motion(backend: str, duration: float = 1.5, push: bool = True, **kw
+                ) -> dict[str, np.ndarray]:
+    """The free-motion scenario; with ``push`` a 20 N/10 N push (and 2 N·m/1 N·m) on the
+    COM during 0.4–0.7 s, i.e. while the mock-up accelerates."""
     p = ArmPlant(backend=backend, contact_enabled=False, **kw)
     T = p.control_period
-    return record(p, lambda k: free_profile(k * T), int(round(1.5 / T)), compensator(p))
+    pushes = (lambda k: FREE_PUSH if 0.4 <= k * T < 0.7 else np.zeros(6)) if push else None
+    return record(p, lambda k: free_profile(k * T), int(round(duration / T)), compensator(p),
+                  pushes)
 
 
 def contact(backend: str, speed: float = 0.05, approach: float = 0.8, hold: float = 0.4,
@@ -203,7 +221,8 @@ def main(argv: list[str] | None = None) -> int:
                          f'{r["pen"][-1] * 1e3:.2f} mm')
             print(f'  {b:9s}: {float(r["rate"]):6.0f} steps/s, peak |a| '
                   f'{np.abs(r["acc"][:, :3]).max():.2f} m/s², FT compensation residual '
-                  f'{res[:, :3].max():.2e} N / {res[:, 3:].max():.2e} N·m{extra}')
+                  f'{res[:, :3].max():.2e} N / {res[:, 3:].max():.2e} N·m{extra}, '
+                  f'limit events {sum(r["events"].values())}')
     print('\n[twist response] commanded vs achieved, x translation (0.01 m/s multisine)')
     for b in BACKENDS:
         r = twist_response(b, **kw)
