@@ -23,3 +23,16 @@ def stamp_ns(msg) -> int:
 def mcap_metadata(bag: Path) -> dict[str, dict[str, str]]:
     with open(next(Path(bag).glob('*.mcap')), 'rb') as f:
         return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+
+
+def per_step(msgs) -> list[bytes]:
+    """Raw messages of a per-step topic, one per stamp. A lockstep re-send repeats a step
+    from cache; the repeat must be byte-identical to the first (checked here)."""
+    first: dict[int, bytes] = {}
+    for _, m, raw in msgs:
+        s = stamp_ns(m)
+        if s in first:
+            assert first[s] == raw, f'a repeated step differs (stamp {s})'
+        else:
+            first[s] = raw
+    return [first[s] for s in sorted(first)]

@@ -221,8 +221,13 @@ def test_realtime_timing_section(sims):
     assert tm['mode'] == 'realtime' and tm['nominal_rate_hz'] == pytest.approx(100.0)
     lat = tm['latency']
     assert lat['samples'] >= 90 and 0.0 < lat['p50_ms'] <= lat['p99_ms'] <= lat['max_ms']
-    assert tm['step_rate_hz'] == pytest.approx(100.0, rel=0.15)
-    assert tm['rates']['/tdpa/twist']['mean_hz'] == pytest.approx(100.0, rel=0.15)
+    # the wall-clock timer can only fall behind: 94-98 Hz measured on an idle 2-core
+    # machine, 84-93 Hz with the machine loaded 5-7x over by other jobs
+    assert 70.0 <= tm['step_rate_hz'] <= 102.0
+    assert tm['rates']['/clock']['mean_hz'] == tm['step_rate_hz']
+    assert 50.0 <= tm['rates']['/tdpa/twist']['mean_hz'] <= 102.0
+    p1, p99 = tm['rates']['/clock']['period_p1_ms'], tm['rates']['/clock']['period_p99_ms']
+    assert 0.0 < p1 <= 1000.0 / tm['step_rate_hz'] <= p99
     dl = tm['deadline_misses']
     assert isinstance(dl['held_commands'], int) and isinstance(dl['late_periods'], int)
     assert dl['total'] == dl['held_commands'] + dl['late_periods']

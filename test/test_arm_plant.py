@@ -14,7 +14,6 @@ from oossim_ros import rotation
 from oossim_ros.arm_description import ArmDescription
 from oossim_ros.arm_plant import ArmPlant
 from oossim_ros.dc_motor import DCMotorBank, LatencyFifo, MotorParams, kr120_motor_params
-from oossim_ros.ft_compensation import FtCompensation
 from oossim_ros.plant import Payload
 from oossim_ros.tools import compare_backends as cb
 
@@ -306,7 +305,7 @@ def test_joint_speed_and_position_limits_clip_and_count():
     print(f'\nA6 speed {speed:.3f} rad/s (limit {p.description.velocity_limit[a6]:.3f}); '
           f'events {p.limit_events}')
     assert p.limit_events['joint_velocity'] >= 299
-    assert speed == pytest.approx(p.description.velocity_limit[a6], rel=0.01)
+    assert speed == pytest.approx(p.joint_velocity_limit[a6], rel=0.01)
     np.testing.assert_allclose(p.tcp_twist()[5], speed, rtol=1e-3)
     # tilt about world y until A5 reaches its range end
     p = ArmPlant(contact_enabled=False)
@@ -314,12 +313,22 @@ def test_joint_speed_and_position_limits_clip_and_count():
     tilt = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0])
     for _ in range(1500):
         p.step(tilt)
-    top = p.description.upper[a5] - p.joint_margin
+    top = p.joint_upper[a5] - p.joint_margin
     print(f'A5 {math.degrees(p.joint_positions()[a5]):.2f} deg (limit '
           f'{math.degrees(top):.2f}); events {p.limit_events}')
     assert p.limit_events['joint_position'] > 100
     assert p.joint_positions()[a5] <= top + 1e-4
     assert abs(p.joint_velocities()[a5]) < 1e-3            # stopped there
+    # the other way, through the wrist singularity (A5 = 0): damped, counted, bounded
+    p = ArmPlant(contact_enabled=False)
+    peak = 0.0
+    for _ in range(1700):
+        p.step(-tilt)
+        peak = max(peak, float(np.max(np.abs(p.joint_velocities()) / p.joint_velocity_limit)))
+    print(f'through A5 = 0: A5 {math.degrees(p.joint_positions()[a5]):.2f} deg, peak joint '
+          f'speed {peak:.2f} of the limit; events {p.limit_events}')
+    assert p.limit_events['singularity'] > 50
+    assert p.joint_positions()[a5] < 0 and peak < 1.05
 
 
 @pytest.mark.parametrize('backend', BACKENDS)
@@ -365,6 +374,8 @@ def test_set_velocity_starts_without_transient():
     (dict(servo_kp=[1e7] * 6), 'servo'),
     (dict(servo_bandwidth=200.0), 'bandwidth'),
     (dict(workspace_min=(2, 0, 0)), 'workspace'),
+    (dict(joint_lower=[0.0] * 6, joint_upper=[0.01] * 6), 'joint_lower'),
+    (dict(joint_upper=[1.0] * 6), 'initial_position'),      # the IK solution is outside
     (dict(bogus=1), 'bogus'),
 ])
 def test_bad_parameters_raise(kw, name):
@@ -378,11 +389,13 @@ def test_step_rate(backend):
     tw = np.array([0.05, 0, 0, 0, 0, 0])
     p.set_velocity(tw)
     n = 1000
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(n):
         p.step(tw)
-    rate = n / (time.perf_counter() - t0)
-    print(f'\nArmPlant[{backend}].step: {rate:.0f} steps/s (T = 1 ms, substeps '
-          f'{p.substeps}, in contact: {p.contact_penetration()[1]} corners)')
+    wall, cpu = n / (time.perf_counter() - t0), n / (time.process_time() - c0)
+    print(f'\nArmPlant[{backend}].step: {cpu:.0f} steps/s CPU time ({wall:.0f} wall, the '
+          f'machine shared), T = 1 ms, substeps {p.substeps}, in contact: '
+          f'{p.contact_penetration()[1]} corners')
+    rate = cpu              # this process's own speed, not what other jobs leave of it
     assert p.contact_penetration()[1] == 4
     assert rate > 300

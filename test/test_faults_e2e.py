@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bag_io import read_topics
+from bag_io import per_step, read_topics
 from conftest import ROOT, next_domain_id
 
 
@@ -101,6 +101,7 @@ def test_bad_messages_are_rejected_counted_and_never_integrated(tmp_path, run_si
     and the loop's data identical to a clean run with the same seed."""
     import rclpy
     from geometry_msgs.msg import WrenchStamped
+    from rosgraph_msgs.msg import Clock
     from oossim_ros.nodes.runtime import LOOP_QOS
     domain = next_domain_id()
     bag = tmp_path / 'dirty'
@@ -114,10 +115,14 @@ def test_bad_messages_are_rejected_counted_and_never_integrated(tmp_path, run_si
     try:
         node = rclpy.create_node('injector', context=ctx)
         pub = node.create_publisher(WrenchStamped, 'ft_sensor/wrench', LOOP_QOS)
+        sim = [0.0]
+        node.create_subscription(Clock, '/clock', lambda m: sim.__setitem__(
+            0, m.clock.sec + 1e-9 * m.clock.nanosec), LOOP_QOS)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
         deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and \
-                sum(f.stat().st_size for f in bag.glob('*.mcap')) < 1e5:
-            time.sleep(0.1)
+        while time.monotonic() < deadline and sim[0] < 0.3:     # well past the stamps used
+            ex.spin_once(timeout_sec=0.1)
         bad = [(float('nan'), 'world'), (float('inf'), 'world'), (1e12, 'world'),
                (5.0, 'ft_sensor'), (5.0, 'world')]      # the last: valid, but long past
         for i in range(20):
@@ -137,7 +142,7 @@ def test_bad_messages_are_rejected_counted_and_never_integrated(tmp_path, run_si
     clean = run_sim('--duration', '1.5', '--seed', '7', name='clean')
     dirty, ref = read_topics(bag), read_topics(clean.bag)
     for topic in ('/satellite/twist', '/tdpa/twist', '/tdpa/energy', '/robot/tcp_pose'):
-        assert [r for _, _, r in dirty[topic]] == [r for _, _, r in ref[topic]], topic
+        assert per_step(dirty[topic]) == per_step(ref[topic]), topic
     counts = {}
     for _, m, _ in dirty['/diagnostics']:
         if m.status[0].name in ('satellite_dynamics', 'tdpa'):

@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from oossim_ros import topics
-from bag_io import mcap_metadata, read_topics, stamp_ns
+from bag_io import mcap_metadata, per_step, read_topics, stamp_ns
 
 PER_STEP = ['/' + t.name.lstrip('/') for t in topics.PER_STEP]
 STEPS = 800   # 0.8 s at 1 kHz: approach, contact (~0.22 s), bounce
@@ -36,18 +36,23 @@ def test_run_succeeds_and_prints_bag_last(contact_run):
 
 def test_every_topic_recorded_once_per_step_with_increasing_stamps(contact_run):
     data = read_topics(contact_run.bag)
+    diag = [m for _, m, _ in data['/diagnostics'] if m.status[0].name == 'robot_plant'][-1]
+    retries = int({kv.key: kv.value for kv in diag.status[0].values}['lockstep_retries'])
     for name in PER_STEP:
         msgs = data.get(name)
         assert msgs, f'{name} missing from the bag'
         stamps = [stamp_ns(m) for _, m, _ in msgs]
-        assert len(stamps) == STEPS + 1, (name, len(stamps))
-        assert all(b > a for a, b in zip(stamps, stamps[1:])), name
+        assert len(per_step(msgs)) == STEPS + 1, (name, len(stamps))
+        if retries == 0:      # a lockstep re-send (a lost message, heavy load) repeats a step
+            assert len(stamps) == STEPS + 1, (name, len(stamps))
+            assert all(b > a for a, b in zip(stamps, stamps[1:])), name
+        assert all(b >= a for a, b in zip(stamps, stamps[1:])), name
         assert stamps[0] == 0 and stamps[-1] == STEPS * 1_000_000
     meta = yaml.safe_load((contact_run.bag / 'metadata.yaml').read_text())
     info = meta['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in info['topics_with_message_count']}
-    assert all(counts[n] == STEPS + 1 for n in PER_STEP)
+    assert all(counts[n] == len(data[n]) for n in PER_STEP)
     assert info['message_count'] == sum(len(v) for v in data.values())
 
 
@@ -86,7 +91,7 @@ def test_lockstep_runs_are_deterministic(run_sim, contact_run):
     assert again.returncode == 0, again.stderr
     a, b = read_topics(contact_run.bag), read_topics(again.bag)
     for name in PER_STEP:
-        assert [raw for _, _, raw in a[name]] == [raw for _, _, raw in b[name]], name
+        assert per_step(a[name]) == per_step(b[name]), name
     # diagnostics of several nodes interleave by arrival: compare them per node and stamp;
     # the plant's wall-clock status (status[1], '/timing') is the only part that may differ
     def diagnostics(data):
@@ -210,4 +215,4 @@ def test_composed_process_gives_the_same_results(run_sim, contact_run):
     a, b = read_topics(contact_run.bag), read_topics(composed.bag)
     assert set(a) == set(b)
     for name in PER_STEP:
-        assert [raw for _, _, raw in a[name]] == [raw for _, _, raw in b[name]], name
+        assert per_step(a[name]) == per_step(b[name]), name
