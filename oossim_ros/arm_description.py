@@ -345,7 +345,8 @@ class ArmDescription:
         return '\n'.join([
             '<mujoco model="oossim_kr120">',
             '  <compiler angle="radian"/>',
-            f'  <option timestep="{float(timestep)!r}" integrator="Euler" gravity="{_f(GRAVITY)}"/>',
+            f'  <option timestep="{float(timestep)!r}" integrator="Euler" '
+            f'gravity="{_f(GRAVITY)}"/>',
             '  <default><geom contype="0" conaffinity="0" condim="1"/></default>',
             '  <worldbody>',
             f'    <geom name="wall" type="plane" size="0 0 1" pos="{float(wall_x)!r} 0 0" '

@@ -24,13 +24,19 @@ Command path, one control period T (``step``):
      with the target rate q̇_d; i_ff the current of the nominal gravity torque at the
      target (``gravity_feedforward``) plus the friction model at q̇_d
      (``friction_feedforward``); voltage and current saturation; exact electrical
-     update; the mean motor torque minus friction acts on the joint.
+     update; the mean motor torque minus friction acts on the joint. Kp, Kd are designed
+     per joint from the inertia at the initial pose (``dc_motor.design_gains``:
+     ``servo_bandwidth`` 10 Hz, ``servo_damping`` 1) unless given; the sampled loop is
+     checked stable with Kp doubled. ``step_joints`` feeds joint targets directly.
   5. Multibody physics, semi-implicit Euler (v += h·a, q += h·v) in both back-ends:
      * ``mujoco``: MJCF from ``arm_description`` (integrator Euler, the motor torques as
        ``qfrc_applied``, rotor inertia as joint armature), the same wall as CarrierPlant
        (plane x = contact_position, normal −x, frictionless, solref converted from K, D
        [N/m, N·s/m] per unit of the row's diagonal inverse inertia, 4 corner contacts of a
-       face-on box share K, D), MuJoCo force/torque sensors at the S site.
+       face-on box share K, D; solimp d = 1e-4 keeps MuJoCo's spurious contact added
+       mass 4·d/((1−d)·Â) at 0.1 kg, with 1e-3 it was 1 kg and showed as a 4 N
+       difference to the penalty model when the mock-up decelerates in contact), MuJoCo
+       force/torque sensors at the S site.
      * ``pinocchio``: ABA (with armature and the contact/external wrenches as external
        forces on link 6), a penalty contact: each box corner past the wall gets
        f = max(0, K/4·p + D/4·ṗ) along −x, applied midway between the corner and the wall
@@ -64,7 +70,7 @@ from .arm_description import FLANGE_DOWN, GRAVITY, ArmDescription
 from .dc_motor import DCMotorBank, LatencyFifo, MotorParams, design_gains, kr120_motor_params
 from .plant import Payload, Plant
 
-CONTACT_IMPEDANCE = 1e-3         # constant solimp d of the MuJoCo wall contact
+CONTACT_IMPEDANCE = 1e-4         # constant solimp d of the MuJoCo wall contact (see below)
 FACE_CONTACTS = 4                # corner contacts of a face-on box against the plane
 ANGULAR_SCALE = 1.0              # m, angular rows of the IK Jacobian/error
 LIMIT_KEYS = ('workspace', 'joint_position', 'joint_velocity', 'singularity')
@@ -93,6 +99,9 @@ DEFAULTS: dict[str, Any] = dict(
     gravity_feedforward=True,        # voltage feed-forward R·i of the nominal gravity torque
     friction_feedforward=True,       # … and of the friction model at the target speed
     motors=None,                     # MotorParams (None: kr120_motor_params)
+    joint_lower=None,                # rad (6,), None: the description's ranges
+    joint_upper=None,
+    joint_velocity_limit=None,       # rad/s (6,), None: the description's rated speeds
     workspace_min=(0.7, -1.2, 0.6),  # m, box for the S set-point
     workspace_max=(2.3, 1.2, 2.2),
     joint_margin=math.radians(1.0),  # rad, targets kept this far inside the joint range
@@ -473,9 +482,22 @@ class ArmPlant(Plant):
         w_rel = _number('ik_manipulability_threshold', p['ik_manipulability_threshold'], 0.0,
                         1.0)
         d = self.description
-        self._lo = d.lower + self.joint_margin
-        self._hi = d.upper - self.joint_margin
-        self._qd_max = d.velocity_limit * self.velocity_scale
+        lower = d.lower if p['joint_lower'] is None else _vector('joint_lower', p['joint_lower'],
+                                                                   6, 20.0)
+        upper = d.upper if p['joint_upper'] is None else _vector('joint_upper', p['joint_upper'],
+                                                                   6, 20.0)
+        if np.any(upper - lower <= 2 * self.joint_margin):
+            raise ValueError(f'parameters joint_lower/joint_upper: need upper - lower > '
+                             f'2*joint_margin on every joint (got {lower.tolist()} .. '
+                             f'{upper.tolist()})')
+        qd_lim = (d.velocity_limit if p['joint_velocity_limit'] is None else
+                  _vector('joint_velocity_limit', p['joint_velocity_limit'], 6, 100.0))
+        if np.any(qd_lim <= 0):
+            raise ValueError(f'parameter joint_velocity_limit={qd_lim.tolist()} must be > 0')
+        self.joint_lower, self.joint_upper, self.joint_velocity_limit = lower, upper, qd_lim
+        self._lo = lower + self.joint_margin
+        self._hi = upper - self.joint_margin
+        self._qd_max = qd_lim * self.velocity_scale
 
         # controller model (nominal payload = the true one), Pinocchio
         self._cm = pin.buildModelFromXML(d.urdf())
@@ -550,19 +572,22 @@ class ArmPlant(Plant):
         return np.concatenate((p_d - p, ANGULAR_SCALE * pin.log3(r_d @ r.T)))
 
     def _solve_ik(self, p_d, r_d, seed) -> np.ndarray:
+        """Full IK of S from ``seed`` (Levenberg–Marquardt, damping ∝ |e|², kept inside the
+        joint ranges); ValueError if it does not converge there."""
         q = np.clip(np.asarray(seed, float), self._lo, self._hi)
-        for _ in range(200):
+        for _ in range(300):
             js = self._scaled(self._jacobian(q))
             e = self._pose_error(p_d, r_d, None)
             if np.linalg.norm(e) < 1e-13:
                 break
-            dq = js.T @ np.linalg.solve(js @ js.T + 1e-10 * np.eye(6), e)
-            q = q + dq
-        err = np.linalg.norm(self._pose_error(p_d, r_d, q))
-        if err > 1e-9 or np.any(q < self._lo) or np.any(q > self._hi):
+            lam2 = 1e-3 * float(e @ e) + 1e-12
+            q = np.clip(q + js.T @ np.linalg.solve(js @ js.T + lam2 * np.eye(6), e),
+                        self._lo, self._hi)
+        err = float(np.linalg.norm(self._pose_error(p_d, r_d, q)))
+        if err > 1e-9:
             raise ValueError(f'initial_position/initial_orientation not reachable from '
                              f'initial_joints within the joint limits (IK error {err:.2e}, '
-                             f'q = {np.round(np.degrees(q), 2).tolist()} deg)')
+                             f'stopped at q = {np.round(np.degrees(q), 2).tolist()} deg)')
         return q
 
     def _ik_step(self, q: np.ndarray, p_d: np.ndarray, r_d: np.ndarray) -> tuple[np.ndarray, bool]:

@@ -10,8 +10,9 @@ the joint. The rotor inertia enters the multibody model as the joint armature N�
 Voltage law (the drive), per physics substep from the sampled state:
     V = Ke·N·q̇_d + Kp·(q_d − q) + Kd·(q̇_d − q̇) + V_ff,   |V| ≤ V_max
 with V_ff an optional extra feed-forward (the plant uses R·i_ff: the current of the
-nominal gravity torque and of the friction model at the target). The velocity feed-forward Ke·N·q̇_d cancels the
-back-EMF of the commanded motion, so a constant velocity is tracked without error.
+nominal gravity torque and of the friction model at the target). The velocity
+feed-forward Ke·N·q̇_d cancels the back-EMF of the commanded motion, so a constant
+velocity is tracked without error.
 Rewritten as V = Ke·N·q̇ + Kp·e + (Ke·N + Kd)·ė, the loop damping is the total velocity
 gain Ke·N + Kd (> 0); a negative Kd (down to −Ke·N) means partial back-EMF compensation,
 which stiff, light joints need for a well-damped response (``design_gains``).

@@ -9,8 +9,8 @@ Scenarios (seed 002's method: same scenario, same controller, same machine):
   contact  : approach the wall at 0.05 m/s for 0.8 s (gap 15 mm), hold 0.4 s;
   vibration: joint A3 (elbow) commanded q0 ± 50° on alternate control steps with the
              seed's PD gains P = 200, D = 2 applied to the *armature voltage*
-             (V/rad, V·s/rad at the joint; the gravity feed-forward stays on), the joint
-             target going straight to the servo (no IK). A real drive cannot follow: the
+             (V/rad, V·s/rad at the joint; gravity and friction feed-forward stay on),
+             the joint target going straight to the servo (no IK). A real drive cannot follow: the
              joint speed is bounded by what the motor delivers, the no-load speed
              V_max/(Ke·N) (exceeded only by an overhauling load, at most up to
              (V_max + R·I_max)/(Ke·N) where the braking current hits its limit). Also
@@ -61,7 +61,7 @@ def record(plant: ArmPlant, command: Callable[[int], np.ndarray], steps: int,
     wrench − push."""
     out: dict[str, list] = {k: [] for k in ('pos', 'rot', 'twist', 'acc', 'q', 'qd',
                                             'contact', 'wrench', 'residual', 'pen')}
-    t0 = time.perf_counter()
+    t0 = time.process_time()          # this process's CPU time: the machine may be shared
     ext = np.zeros(6)
     for k in range(steps):
         if push is not None:
@@ -83,9 +83,9 @@ def record(plant: ArmPlant, command: Callable[[int], np.ndarray], steps: int,
             out['residual'].append(comp.contact_wrench(out['wrench'][-1], r, out['twist'][-1],
                                                        out['acc'][-1]) - out['contact'][-1]
                                    - ext)
-    wall = time.perf_counter() - t0
+    cpu = time.process_time() - t0
     res = {k: np.array(v) for k, v in out.items()}
-    res['rate'] = np.array(steps / wall)
+    res['rate'] = np.array(steps / cpu)    # incl. the recording and the FT compensation
     res['events'] = dict(plant.limit_events)
     return res
 
@@ -150,7 +150,7 @@ def twist_response(backend: str, axis: int = 0, amplitude: float = 0.01, **kw
                    ) -> dict[str, float | np.ndarray]:
     """Commanded vs achieved twist of S along ``axis``: step delay (50 % of a velocity
     step, ms), overshoot, and a multisine frequency response (1–60 Hz, 1 s period after a
-    1 s run-in): gain, phase delay, −3 dB bandwidth (Hz)."""
+    0.5 s run-in): gain, phase delay, −3 dB bandwidth (Hz)."""
     p = ArmPlant(backend=backend, contact_enabled=False, **kw)
     T = p.control_period
     n = int(round(0.2 / T))
@@ -163,14 +163,14 @@ def twist_response(backend: str, axis: int = 0, amplitude: float = 0.01, **kw
     p = ArmPlant(backend=backend, contact_enabled=False, **kw)
     freqs = np.array([1, 2, 3, 5, 8, 12, 16, 20, 25, 30, 40, 50, 60])
     phase0 = np.pi * np.arange(freqs.size) ** 2 / freqs.size      # Schroeder phases
-    m = int(round(1.0 / T))
-    u, yy = np.empty(2 * m), np.empty(2 * m)
-    for k in range(2 * m):
+    m, run_in = int(round(1.0 / T)), int(round(0.5 / T))
+    u, yy = np.empty(m + run_in), np.empty(m + run_in)
+    for k in range(m + run_in):
         c = np.zeros(6)
         c[axis] = amplitude * np.sum(np.sin(2 * np.pi * freqs * k * T + phase0))
         p.step(c)
         u[k], yy[k] = c[axis], p.tcp_twist()[axis]
-    h = np.fft.rfft(yy[m:])[freqs] / np.fft.rfft(u[m:])[freqs]
+    h = np.fft.rfft(yy[run_in:])[freqs] / np.fft.rfft(u[run_in:])[freqs]
     gain = np.abs(h)
     delay = -np.unwrap(np.angle(h)) / (2 * np.pi * freqs)
     below = np.nonzero(gain < 1 / math.sqrt(2))[0]
@@ -219,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
             if name == 'wall contact':
                 extra = (f', final |F| {np.linalg.norm(r["contact"][-1, :3]):.1f} N at '
                          f'{r["pen"][-1] * 1e3:.2f} mm')
-            print(f'  {b:9s}: {float(r["rate"]):6.0f} steps/s, peak |a| '
+            print(f'  {b:9s}: {float(r["rate"]):6.0f} steps/s (CPU, with recording), peak |a| '
                   f'{np.abs(r["acc"][:, :3]).max():.2f} m/s², FT compensation residual '
                   f'{res[:, :3].max():.2e} N / {res[:, 3:].max():.2e} N·m{extra}, '
                   f'limit events {sum(r["events"].values())}')
