@@ -50,7 +50,14 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT=0
 mkdir -p "$work/logs"
 
-declare -A pid_of=() failed_rc=() restarts=()
+declare -A pid_of=() failed_rc=() restarts=() cpu_ticks=()
+sample_cpu() {  # CPU time (utime + stime, clock ticks) of every running node
+  local n f
+  for n in "${!pid_of[@]}"; do
+    f=$(cut -d' ' -f14,15 "/proc/${pid_of[$n]}/stat" 2>/dev/null) || continue
+    cpu_ticks[$n]=$(( ${f% *} + ${f#* } ))
+  done
+}
 start_node() {  # start_node NAME: one node, its own process, log in $work/logs
   local name="$1" cmd
   if command -v ros2 >/dev/null 2>&1; then cmd=(ros2 run oossim_ros "$name")
@@ -102,6 +109,13 @@ finish() {  # collect exit codes and logs, print the summary and the bag directo
   if [ -d "$out" ]; then
     mkdir -p "$out/logs" && cp "$work"/logs/*.log "$out/logs/" 2>/dev/null || true
     python -m oossim_ros.tools.summary "$out" || code=1
+    if [ "${wall_ms:-0}" -gt 0 ]; then   # CPU per node over the run (includes start-up)
+      local hz line=""; hz=$(getconf CLK_TCK)
+      for n in "${!cpu_ticks[@]}"; do
+        line+="$n $(( cpu_ticks[$n] * 100000 / hz / wall_ms ))%  "
+      done
+      echo "cpu (share of one core over ${wall_ms} ms): $line"
+    fi
   else
     echo "run_sim: error: no bag was written" >&2; code=1
   fi
@@ -119,7 +133,9 @@ start_node "$main_node"
 # The plant exits by itself after the simulated duration (or with an error).
 # A node that dies is reported; the plant's watchdog brings the mock-up to a protective
 # stop and the recorder keeps recording. --restart-on-failure starts it again.
+t_start=$(date +%s%N)
 while kill -0 "${pid_of[$main_node]}" 2>/dev/null; do
+  sample_cpu
   for n in "${nodes_first[@]}"; do
     [ -n "${pid_of[$n]:-}" ] || continue
     if ! kill -0 "${pid_of[$n]}" 2>/dev/null; then
@@ -137,5 +153,7 @@ while kill -0 "${pid_of[$main_node]}" 2>/dev/null; do
   sleep 0.2
 done
 sleep 0.3   # let the last messages reach the recorder
+sample_cpu
+wall_ms=$(( ($(date +%s%N) - t_start) / 1000000 ))
 cleanup
 finish "$status"

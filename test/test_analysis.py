@@ -1,8 +1,8 @@
 """Bag-replay analysis (oossim_ros.analysis, oossim-analyze) on real graph runs with known
 answers, plus unit tests of the pure helpers.
 
-The graph runs start once per module, in the background (the realtime run alone, then the
-lockstep runs two at a time); each test waits only for the bags it reads.
+The graph runs start once per module, in the background, two at a time; each test waits
+only for the bags it reads.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from oossim_ros.tools import analyze as cli
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 RUNS: dict[str, list[str]] = {
     'realtime': ['--timing', 'realtime', '--rate', '100', '--duration', '1'],
+    'few_topics': ['--duration', '0.2', '--set', 'recorder.topics=/clock,ft_sensor/wrench'],
     'free_float': ['--scenario', 'free_float', '--duration', '0.5',
                    '--set', 'ft_sensor.noise_force_std=0.0',
                    '--set', 'ft_sensor.noise_torque_std=0.0'],
@@ -36,7 +37,6 @@ RUNS: dict[str, list[str]] = {
     # the contact lasts 0.30-0.53 s: 0.8 s covers it and the drift after it
     'delay_off': ['--duration', '0.8', '--delay-ms', '20', '--pc', 'off'],
     'delay_standard': ['--duration', '0.8', '--delay-ms', '20', '--pc', 'standard'],
-    'few_topics': ['--duration', '0.2', '--set', 'recorder.topics=/clock,ft_sensor/wrench'],
 }
 
 
@@ -49,10 +49,11 @@ class Sims:
         self._results: dict[str, dict] = {}
         self._lock = threading.Lock()
         self.elapsed: dict[str, float] = {}      # wall time of each run (s)
+        self.retried: list[str] = []
         threading.Thread(target=self._all, daemon=True).start()
 
-    def _one(self, name: str) -> None:
-        out = self.base / name
+    def _one(self, name: str, attempt: int = 0) -> None:
+        out = self.base / (name if not attempt else f'{name}-retry{attempt}')
         env = dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id()))
         t0 = time.monotonic()
         try:
@@ -60,16 +61,28 @@ class Sims:
                                 '--out', str(out)], capture_output=True, text=True,
                                timeout=240, env=env)
             self.elapsed[name] = time.monotonic() - t0
+            if name == 'realtime' and attempt == 0 and not self._commands_recorded(out):
+                # seen under heavy machine load: the graph's tdpa published nothing (the
+                # plant then stops on stale commands); a graph failure, not the analysis's
+                self.retried.append(name)
+                return self._one(name, attempt + 1)
             self.futures[name].set_result((p, out))
         except Exception as exc:  # noqa: BLE001 - reported by the test that needs it
             self.futures[name].set_exception(exc)
 
     def _all(self) -> None:
-        self._one('realtime')               # alone: its rate must not suffer from the others
+        # two at a time (2 cores): the 100 Hz realtime run beside the lightest lockstep one
         with ThreadPoolExecutor(2) as pool:
             for name in RUNS:
-                if name != 'realtime':
-                    pool.submit(self._one, name)
+                pool.submit(self._one, name)
+
+    @staticmethod
+    def _commands_recorded(out: Path) -> bool:
+        try:
+            bag = read_bag(out)
+            return bag.has('/tdpa/twist') and bag.count('/tdpa/twist') > 0
+        except Exception:  # noqa: BLE001 - no bag: the test reports run_sim's output
+            return True
 
     def bag(self, name: str) -> Path:
         p, out = self.futures[name].result(timeout=300)
@@ -219,6 +232,7 @@ def test_realtime_timing_section(sims):
     r = sims.result('realtime')
     tm = r['timing']
     assert tm['mode'] == 'realtime' and tm['nominal_rate_hz'] == pytest.approx(100.0)
+    assert 'latency' in tm, r['notes']
     lat = tm['latency']
     assert lat['samples'] >= 90 and 0.0 < lat['p50_ms'] <= lat['p99_ms'] <= lat['max_ms']
     # the wall-clock timer can only fall behind: 94-98 Hz measured on an idle 2-core

@@ -30,7 +30,10 @@ from __future__ import annotations
 import mmap
 import re
 import struct
+import threading
 import zlib
+from collections import deque
+from functools import lru_cache
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,6 +55,9 @@ _MSG_HEAD = 9 + 2 + 4 + 8 + 8        # record header + channel, sequence, log/pu
 _LOG_AT = 9 + 2 + 4                   # log_time offset within a message record
 _NS = 1_000_000_000
 _CDR_LE, _CDR_BE = b'\x00\x01', b'\x00\x00'
+_BATCH_BYTES = 32 << 20    # decode chunks in batches of about this many (uncompressed) bytes
+_AHEAD_BYTES = 64 << 20    # decompress at most this much ahead
+_WORKERS = 2               # decompression threads (zstd/lz4/crc32 release the GIL)
 
 # type -> column names of values(); the CDR holds the float64s in this order except where
 # _REORDER says otherwise.
@@ -118,51 +124,65 @@ def _header_first(schema_text: str) -> bool:
     return False
 
 
-_zstd_decompress = None
+_local = threading.local()   # one zstd decompressor per thread (they are not shareable)
 
 
-def _zstd(data, size: int) -> bytes:
-    global _zstd_decompress
-    if _zstd_decompress is None:
+def _zstd_into(src, dest: memoryview) -> int:
+    """Decompress one zstd frame sequence ``src`` into ``dest``; returns the bytes written."""
+    try:
+        import zstandard
+    except ImportError:
+        zstandard = None
+    if zstandard is not None:
+        dctx = getattr(_local, 'dctx', None)
+        if dctx is None:
+            dctx = _local.dctx = zstandard.ZstdDecompressor()
+        reader = dctx.stream_reader(src, read_across_frames=True)
+        n = 0
+        while n < len(dest):
+            k = reader.readinto(dest[n:])
+            if not k:
+                break
+            n += k
+        if n == len(dest) and reader.read(1):
+            raise _ChunkError('decompresses to more bytes than the header says')
+        return n
+    try:
+        from compression import zstd as z  # Python >= 3.14
+    except ImportError:
         try:
-            import zstandard
-            dctx = zstandard.ZstdDecompressor()
-
-            def _zstd_decompress(d, n):
-                return dctx.decompress(d, max_output_size=n)
+            from backports import zstd as z
         except ImportError:
-            try:
-                from compression import zstd as z  # Python >= 3.14
-            except ImportError:
-                try:
-                    from backports import zstd as z
-                except ImportError:
-                    raise _ChunkError('zstd chunk, but neither zstandard nor backports.zstd '
-                                      'is installed') from None
-
-            def _zstd_decompress(d, n):
-                return z.decompress(d)
-    return _zstd_decompress(data, size)
+            raise _ChunkError('zstd chunk, but neither zstandard nor backports.zstd is '
+                              'installed') from None
+    return _copy_into(z.decompress(src), dest)
 
 
-def _decompress(compression: str, data, size: int) -> bytes:
+def _copy_into(data, dest: memoryview) -> int:
+    if len(data) != len(dest):
+        return len(data)
+    dest[:] = data
+    return len(data)
+
+
+def _decompress_into(compression: str, src, dest: memoryview) -> None:
+    """Chunk records into ``dest`` (exactly the uncompressed size) or raise _ChunkError."""
     try:
         if compression in ('', 'none'):
-            return bytes(data)
-        if compression == 'zstd':
-            out = _zstd(data, size)
+            n = _copy_into(src, dest)
+        elif compression == 'zstd':
+            n = _zstd_into(src, dest)
         elif compression == 'lz4':
             import lz4.frame
-            out = lz4.frame.decompress(data)
+            n = _copy_into(lz4.frame.decompress(src), dest)
         else:
             raise _ChunkError(f'unsupported compression {compression!r}')
     except _ChunkError:
         raise
     except Exception as exc:  # noqa: BLE001 - any codec error makes the chunk unreadable
-        raise _ChunkError(f'{compression} decompression failed: {exc}') from None
-    if len(out) != size:
-        raise _ChunkError(f'decompressed to {len(out)} bytes, header says {size}')
-    return out
+        raise _ChunkError(f'{compression or "uncompressed"} data unreadable: {exc}') from None
+    if n != len(dest):
+        raise _ChunkError(f'decompressed to {n} bytes, the chunk header says {len(dest)}')
 
 
 def _align8(n: int) -> int:
@@ -187,6 +207,7 @@ _STAMP_DT = np.dtype({'names': ['log', 'e0', 'e1', 'sec', 'nsec'],
                                   _MSG_HEAD + 8], 'itemsize': _MSG_HEAD + 12})
 
 
+@lru_cache(maxsize=256)
 def _fixed_dtype(n_values: int, header: bool, slen: int, reclen: int) -> np.dtype:
     """Structured view of one whole message record of a fixed-layout type."""
     base = _MSG_HEAD + 4  # CDR alignment is relative to the byte after the encapsulation
@@ -399,45 +420,62 @@ class _McapFile:
         return self._header_of[ch.id]
 
     # -- chunks -----------------------------------------------------------------------------
-    def chunk_data(self, mm, ck: _Chunk, check_crc: bool = True) -> bytes:
-        with memoryview(mm) as mv:
-            data = _decompress(ck.compression, mv[ck.data_off:ck.data_off + ck.data_len],
-                               ck.size)
-        if check_crc and ck.crc and zlib.crc32(data) != ck.crc:
+    def chunk_into(self, mm, ck: _Chunk, dest: memoryview, check_crc: bool = True) -> None:
+        """Decompress a chunk's records into ``dest`` (len = uncompressed size)."""
+        # (no explicit release: a codec may still hold the view while its error propagates;
+        # the mapping is closed, or freed, once the last view is gone)
+        _decompress_into(ck.compression, memoryview(mm)[ck.data_off:ck.data_off + ck.data_len],
+                         dest)
+        if check_crc and ck.crc and zlib.crc32(dest) != ck.crc:
             raise _ChunkError('CRC mismatch')
-        return data
 
-    def locate(self, mm, ck: _Chunk | None, raw: bytes, buf: np.ndarray):
+    def chunk_data(self, mm, ck: _Chunk, check_crc: bool = True) -> np.ndarray:
+        out = np.empty(ck.size, np.uint8)
+        self.chunk_into(mm, ck, memoryview(out), check_crc)
+        return out
+
+    def locate(self, mm, ck: _Chunk | None, raw, buf: np.ndarray):
         """Message records of one chunk: {channel id: (offsets, record lengths)}, by offset.
 
         Uses the chunk's message indexes and scans whatever they do not cover; without
         usable indexes the whole chunk is scanned record by record.
         """
-        n = len(raw)
-        offs, chans = [], []
+        n = len(buf)
+        cids, offs = [], []
         for body, ln in (ck.indexes if ck is not None else []):
             cid, alen = struct.unpack_from('<HI', mm, body)
             if 6 + alen > ln or alen % 16:
                 continue
             e = np.frombuffer(mm, '<u8', count=alen // 8, offset=body + 6)
+            cids.append(cid)
             offs.append(e[1::2].astype(np.int64))
-            chans.append(np.full(alen // 16, cid, np.int64))
             del e
         if not offs:
             return self._scan_all(raw, 0, n, ck)
-        off = np.concatenate(offs)
-        chan = np.concatenate(chans)
-        order = np.argsort(off, kind='stable')
-        off, chan = off[order], chan[order]
-        if len(off) and (off[0] < 0 or off[-1] > n - _INDEX_DT.itemsize):
+        off = np.concatenate(offs) if len(offs) > 1 else offs[0]
+        counts = [len(o) for o in offs]
+        if len(off) and (off.min() < 0 or off.max() > n - _INDEX_DT.itemsize):
             return self._scan_all(raw, 0, n, ck)
         hdr = _records_view(buf, _INDEX_DT)[off]
         rlen = hdr['len'].astype(np.int64)
-        ends = off + 9 + rlen
+        chan = np.repeat(np.array(cids, np.int64), counts)
         if not (np.all(hdr['op'] == _MESSAGE) and np.all(hdr['chan'] == chan)
-                and np.all(hdr['len'] >= _MSG_HEAD - 9) and np.all(hdr['len'] < n)
-                and np.all(ends <= n) and np.all(off[1:] >= ends[:-1])):
-            return self._scan_all(raw, 0, n, ck)   # index does not match the chunk
+                and np.all(hdr['len'] >= _MSG_HEAD - 9) and np.all(hdr['len'] < n)):
+            return self._scan_all(raw, 0, n, ck)   # the index does not match the chunk
+        # Common case: one index per channel, each in offset order, and the messages fill the
+        # chunk exactly: no gaps to scan, no sorting needed.
+        if (len(set(cids)) == len(cids) and int(rlen.sum()) + 9 * len(off) == n
+                and all(len(o) < 2 or bool(np.all(o[1:] > o[:-1])) for o in offs)):
+            out, at = {}, 0
+            for cid, o, c in zip(cids, offs, counts):
+                out[cid] = (o, rlen[at:at + c])
+                at += c
+            return out
+        order = np.argsort(off, kind='stable')
+        off, chan, rlen = off[order], chan[order], rlen[order]
+        ends = off + 9 + rlen
+        if not (np.all(ends <= n) and np.all(off[1:] >= ends[:-1])):
+            return self._scan_all(raw, 0, n, ck)   # overlapping records: not a valid index
         gap_s = np.concatenate(([0], ends))
         gap_e = np.concatenate((off, [n]))
         gaps = np.nonzero(gap_e > gap_s)[0]
@@ -473,7 +511,7 @@ class _McapFile:
                 if op == _MESSAGE:
                     if ln < _MSG_HEAD - 9:
                         raise ValueError('message record too short')
-                    continue
+                    off.append(s)
                     chan.append(_U16.unpack_from(raw, s + 9)[0])
                     rlen.append(ln)
                 elif op in (_SCHEMA, _CHANNEL):
@@ -491,23 +529,31 @@ class _McapFile:
 
     # -- decoding pass ----------------------------------------------------------------------
     def decode(self, mm, accs: dict[str, _Acc]) -> None:
-        """Decode every chunk (and top-level messages) into the per-topic accumulators."""
+        """Decode every chunk (and top-level messages) into the per-topic accumulators.
+
+        Consecutive chunks form batches of about ``_BATCH_BYTES`` (uncompressed), each
+        decompressed by worker threads into one buffer (the next batch while this one is
+        decoded), so that the per-channel numpy work runs once per batch, not per chunk.
+        """
         self._first_log = None
         self._last_log = None
         self._good_chunks = 0
-        for no, ck in enumerate(self.chunks):
-            try:
-                raw = self.chunk_data(mm, ck)
-            except _ChunkError as exc:
-                self.notes.append(f'{self.path.name}: chunk {no} at byte {ck.rec_off} '
-                                  f'unreadable ({exc}); its messages (log time '
-                                  f'{ck.start}..{ck.end} ns) are skipped')
-                continue
-            self._good_chunks += 1
-            self._span(ck.start, ck.end)
-            buf = np.frombuffer(raw, np.uint8)
-            for cid, (offs, rlen) in self.locate(mm, ck, raw, buf).items():
-                self._decode_channel(no, cid, raw, buf, offs, rlen, accs)
+        for nos, buf, errors in self._batches(mm):
+            batch = _Batch(buf)
+            base = 0
+            for no in nos:
+                ck = self.chunks[no]
+                if errors[no] is not None:
+                    self.notes.append(f'{self.path.name}: chunk {no} at byte {ck.rec_off} '
+                                      f'unreadable ({errors[no]}); its messages (log time '
+                                      f'{ck.start}..{ck.end} ns) are skipped')
+                else:
+                    self._good_chunks += 1
+                    self._span(ck.start, ck.end)
+                    part = buf[base:base + ck.size]
+                    batch.add(no, base, self.locate(mm, ck, part, part))
+                base += ck.size
+            self._decode_batch(batch, accs)
         if self.loose:
             loose = sorted(self.loose, key=lambda x: x[1])
             off = np.array([x[1] for x in loose], np.int64)
@@ -516,11 +562,59 @@ class _McapFile:
             hdr = _records_view(buf, _INDEX_DT)[off]
             rlen = hdr['len'].astype(np.int64)
             for cid, (offs, rl) in _group(off, chan, rlen).items():
-                self._decode_channel(-1, cid, mm, buf, offs, rl, accs)
+                self._decode_channel({-1}, cid, mm, buf, offs, rl, accs)
             del buf, hdr
         if self.unknown_channel_msgs:
             self.notes.append(f'{self.path.name}: {self.unknown_channel_msgs} messages on '
                               'channels without a Channel record were skipped')
+
+    def _batches(self, mm):
+        """(chunk numbers, buffer, {chunk: error or None}) per batch, decompressed ahead."""
+        from concurrent.futures import ThreadPoolExecutor
+        plan: list[list[int]] = []
+        size = 0
+        for no, ck in enumerate(self.chunks):
+            if not plan or size + ck.size > _BATCH_BYTES:
+                plan.append([])
+                size = 0
+            plan[-1].append(no)
+            size += ck.size
+
+        def work(ck, dest):
+            try:
+                self.chunk_into(mm, ck, dest)
+                return None
+            except _ChunkError as exc:
+                return exc
+
+        def submit(ex, nos):
+            buf = np.empty(sum(self.chunks[n].size for n in nos), np.uint8)
+            mv = memoryview(buf)
+            futs, base = [], 0
+            for n in nos:
+                ck = self.chunks[n]
+                futs.append((n, ex.submit(work, ck, mv[base:base + ck.size])))
+                base += ck.size
+            return nos, buf, futs
+
+        with ThreadPoolExecutor(max_workers=_WORKERS) as ex:
+            ahead = deque()
+            for i, nos in enumerate(plan):
+                ahead.append(submit(ex, nos))
+                if i + 1 < len(plan) and len(ahead) < 2:
+                    continue
+                nos0, buf0, futs = ahead.popleft()
+                yield nos0, buf0, {n: f.result() for n, f in futs}
+            while ahead:
+                nos0, buf0, futs = ahead.popleft()
+                yield nos0, buf0, {n: f.result() for n, f in futs}
+
+    def _decode_batch(self, batch: _Batch, accs: dict[str, _Acc]) -> None:
+        buf = batch.buf
+        for cid, parts in batch.groups.items():
+            offs = parts[0][0] if len(parts) == 1 else np.concatenate([p[0] for p in parts])
+            rlen = parts[0][1] if len(parts) == 1 else np.concatenate([p[1] for p in parts])
+            self._decode_channel(batch.chunks[cid], cid, buf, buf, offs, rlen, accs)
 
     def _span(self, a: int, b: int) -> None:
         self._first_log = a if self._first_log is None else min(self._first_log, a)
@@ -536,7 +630,7 @@ class _McapFile:
             return None
         return acc
 
-    def _decode_channel(self, no, cid, raw, buf, offs, rlen, accs) -> None:
+    def _decode_channel(self, nos: set, cid, raw, buf, offs, rlen, accs) -> None:
         ch = self.channels.get(cid)
         if ch is None:
             self.unknown_channel_msgs += len(offs)
@@ -545,9 +639,9 @@ class _McapFile:
         if acc is None:
             self.notes.append(f'{self.path.name}: topic {ch.topic}: channel {cid} has type '
                               f'{ch.type}, not {accs[ch.topic].type}; its {len(offs)} '
-                              'messages in one chunk were skipped')
+                              'messages were skipped')
             return
-        self.chunks_of.setdefault(cid, set()).add(no)
+        self.chunks_of.setdefault(cid, set()).update(nos)
         if acc.fixed:
             if not self._fixed_fast(acc, raw, buf, offs, rlen):
                 self._fixed_slow(acc, raw, offs, rlen)
@@ -682,6 +776,20 @@ class _McapFile:
                 'not yet flushed is lost')
         return (f'file truncated: read {self._good_chunks} complete chunks{t}; {lost} '
                 f'[{self.path.name}]')
+
+
+class _Batch:
+    """Decompressed chunks (one buffer) waiting to be decoded together."""
+
+    def __init__(self, buf: np.ndarray):
+        self.buf = buf
+        self.groups: dict[int, list] = {}   # channel id -> [(offsets in buf, lengths)]
+        self.chunks: dict[int, set] = {}    # channel id -> chunk numbers
+
+    def add(self, no: int, base: int, groups: dict) -> None:
+        for cid, (offs, rlen) in groups.items():
+            self.groups.setdefault(cid, []).append((offs + base if base else offs, rlen))
+            self.chunks.setdefault(cid, set()).add(no)
 
 
 def _group(off: np.ndarray, chan: np.ndarray, rlen: np.ndarray) -> dict:

@@ -62,6 +62,9 @@ class RobotPlantNode(OossimNode):
         self.started = False
         self._outputs = []
         self._sent_wall = 0.0
+        self._sent_at: dict[int, float] = {}   # stamp -> wall time its state was first sent
+        self._latencies: list[float] = []      # state k sent -> command k received, s
+        self._ticks: list[float] = []          # realtime timer tick times
         self._retries = 0
         self.counters.update(steps=0, lockstep_retries=0, lockstep_misses=0, held_commands=0,
                              protective_stops=0, resumes=0)
@@ -152,6 +155,7 @@ class RobotPlantNode(OossimNode):
         for pub, msg in self._outputs:
             pub.publish(msg)
         self._sent_wall = time.monotonic()
+        self._sent_at.setdefault(self._stamp(self.k), self._sent_wall)
 
     def _point_twist(self, twist_com: np.ndarray) -> np.ndarray:
         """COM twist of the mock-up -> twist of the sensor origin the plant servoes."""
@@ -222,9 +226,20 @@ class RobotPlantNode(OossimNode):
             self.finished = True
 
     def _rate_report(self) -> None:
+        """Wall-clock figures: throughput, loop latency, realtime tick jitter (µs)."""
         wall = time.monotonic() - self._start_wall if self.started else 0.0
         self.timing['wall_time_ms'] = int(wall * 1000)
         self.timing['steps_per_wall_second'] = int(self.k / wall) if wall > 0 else 0
+        if self._latencies:
+            lat = np.array(self._latencies) * 1e6
+            self.timing.update(loop_latency_p50_us=int(np.percentile(lat, 50)),
+                               loop_latency_p99_us=int(np.percentile(lat, 99)),
+                               loop_latency_max_us=int(lat.max()))
+        if len(self._ticks) > 2:
+            err = np.abs(np.diff(self._ticks) - self.p['control_period']) * 1e6
+            self.timing.update(period_jitter_p50_us=int(np.percentile(err, 50)),
+                               period_jitter_p99_us=int(np.percentile(err, 99)),
+                               period_jitter_max_us=int(err.max()))
 
     def _on_command(self, msg: TwistStamped):
         if msg.header.frame_id != topics.FRAME_WORLD:
@@ -242,6 +257,12 @@ class RobotPlantNode(OossimNode):
                 self._resume()
             return
         self._last_command_wall = time.monotonic()
+        sent = self._sent_at.pop(ns, None)
+        if sent is not None:
+            self._latencies.append(self._last_command_wall - sent)
+        if len(self._sent_at) > 1000:            # commands that never came
+            for old in sorted(self._sent_at)[:-100]:
+                del self._sent_at[old]
         if self.p['timing'] == 'realtime':
             if self.latest_cmd is not None and ns <= self.latest_cmd[0]:
                 self.count('stale_commands')
@@ -279,6 +300,7 @@ class RobotPlantNode(OossimNode):
             self._advance(self.held)
 
     def _on_realtime_tick(self):
+        self._ticks.append(time.monotonic())
         if self.finished or self._stale():     # a stale stop steps on its own timer
             return
         expected = self._stamp(self.k)

@@ -48,7 +48,8 @@ def summarize(bag: Path) -> dict:
                 'steps_per_wall_second', 0)),
             'peak_contact_force': peak_force,
             'kinetic_energy_start': energy[0] if energy else float('nan'),
-            'kinetic_energy_end': energy[-1] if energy else float('nan')}
+            'kinetic_energy_end': energy[-1] if energy else float('nan'),
+            'diagnostics': diag}
 
 
 def main(argv: list[str] | None = None) -> int:
