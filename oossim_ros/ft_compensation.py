@@ -31,6 +31,23 @@ class FtCompensation:
         self.noise_std = np.array([noise_force_std] * 3 + [noise_torque_std] * 3)
         self._rng = np.random.default_rng(seed)
 
+    def payload_load(self, sensor_rotation: np.ndarray, sensor_twist: np.ndarray | None = None,
+                     sensor_accel: np.ndarray | None = None) -> np.ndarray:
+        """The raw wrench (sensor frame) the payload alone exerts in this motion: what
+        ``contact_wrench`` maps to zero contact (noise aside)."""
+        R = sensor_rotation
+        f_w = self.mass * self.gravity
+        tau_w = np.zeros(3)
+        if self.inertial and sensor_twist is not None and sensor_accel is not None:
+            w, a_s, alpha = sensor_twist[3:], sensor_accel[:3], sensor_accel[3:]
+            r_w = R @ self.com
+            a_c = a_s + np.cross(alpha, r_w) + np.cross(w, np.cross(w, r_w))
+            inertia_w = R @ self.inertia @ R.T
+            f_w = f_w - self.mass * a_c
+            tau_w = -(inertia_w @ alpha + np.cross(w, inertia_w @ w))
+        f_s = R.T @ f_w
+        return np.concatenate((f_s, np.cross(self.com, f_s) + R.T @ tau_w))
+
     def contact_wrench(self, raw_sensor: np.ndarray, sensor_rotation: np.ndarray,
                        sensor_twist: np.ndarray | None = None,
                        sensor_accel: np.ndarray | None = None) -> np.ndarray:

@@ -270,3 +270,12 @@ def test_protective_stop_ramps_to_rest_with_bounded_deceleration():
     np.testing.assert_allclose(h[100:, :3], 0, atol=1e-15)    # 0.05 m/s at 0.5 m/s²: 0.1 s
     np.testing.assert_allclose(h[200:, 3:], 0, atol=1e-15)
     np.testing.assert_allclose(h[50, :2] / np.linalg.norm(h[50, :2]), [0.6, -0.8])  # no turn
+
+
+def test_payload_load_is_what_compensation_maps_to_zero():
+    m, r, I = 50.0, np.array([0.1, 0.0, -0.3]), np.diag([2.0, 3.0, 4.0])
+    comp = FtCompensation(m, r, I, [0, 0, -9.81])
+    R = rotation.to_matrix(rotation.exp(np.array([0.2, -0.1, 0.4])))
+    twist, accel = np.array([0.1, 0, 0, 0.1, -0.2, 0.5]), np.array([1.0, 0.3, 0, 0, 0.3, 2.0])
+    np.testing.assert_allclose(comp.contact_wrench(comp.payload_load(R, twist, accel), R, twist,
+                                                   accel), np.zeros(6), atol=1e-9)

@@ -49,11 +49,10 @@ class Sims:
         self._results: dict[str, dict] = {}
         self._lock = threading.Lock()
         self.elapsed: dict[str, float] = {}      # wall time of each run (s)
-        self.retried: list[str] = []
         threading.Thread(target=self._all, daemon=True).start()
 
-    def _one(self, name: str, attempt: int = 0) -> None:
-        out = self.base / (name if not attempt else f'{name}-retry{attempt}')
+    def _one(self, name: str) -> None:
+        out = self.base / name
         env = dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id()))
         t0 = time.monotonic()
         try:
@@ -61,11 +60,6 @@ class Sims:
                                 '--out', str(out)], capture_output=True, text=True,
                                timeout=240, env=env)
             self.elapsed[name] = time.monotonic() - t0
-            if name == 'realtime' and attempt == 0 and not self._commands_recorded(out):
-                # seen under heavy machine load: the graph's tdpa published nothing (the
-                # plant then stops on stale commands); a graph failure, not the analysis's
-                self.retried.append(name)
-                return self._one(name, attempt + 1)
             self.futures[name].set_result((p, out))
         except Exception as exc:  # noqa: BLE001 - reported by the test that needs it
             self.futures[name].set_exception(exc)
@@ -75,14 +69,6 @@ class Sims:
         with ThreadPoolExecutor(2) as pool:
             for name in RUNS:
                 pool.submit(self._one, name)
-
-    @staticmethod
-    def _commands_recorded(out: Path) -> bool:
-        try:
-            bag = read_bag(out)
-            return bag.has('/tdpa/twist') and bag.count('/tdpa/twist') > 0
-        except Exception:  # noqa: BLE001 - no bag: the test reports run_sim's output
-            return True
 
     def bag(self, name: str) -> Path:
         p, out = self.futures[name].result(timeout=300)

@@ -153,3 +153,40 @@ def test_bad_messages_are_rejected_counted_and_never_integrated(tmp_path, run_si
         assert c['rejected_frame:ft_sensor/wrench'] == 4, c
         assert c['stale_inputs'] >= 4, c
     assert sent == 20
+
+
+def test_tare_service_removes_the_sensor_bias(tmp_path):
+    """A biased sensor (30 N along x) on a resting mock-up; ~/tare (std_srvs/Trigger)
+    averages 50 samples and the measured contact force returns to zero."""
+    import rclpy
+    from std_srvs.srv import Trigger
+    domain = next_domain_id()
+    bag = tmp_path / 'bag'
+    proc = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--scenario', 'free_float',
+                             '--duration', '1.0', '--set', 'robot_plant.push_schedule=[0, 0, 0, 0, 0, 0, 0, 0]',
+                             '--set', 'ft_sensor.bias=[30.0, 0, 0, 0, 0, 0]',
+                             '--set', 'ft_sensor.tare_samples=50', '--out', str(bag)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, OOSSIM_DOMAIN_ID=str(domain)))
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        node = rclpy.create_node('tare_client', context=ctx)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        client = node.create_client(Trigger, 'ft_sensor/tare')
+        assert client.wait_for_service(timeout_sec=60)
+        future = client.call_async(Trigger.Request())
+        ex.spin_until_future_complete(future, timeout_sec=30)
+        assert future.result().success and '50 samples' in future.result().message
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+    proc.communicate(timeout=300)
+    assert proc.returncode == 0
+    data = read_topics(bag)
+    fx = np.array([m.wrench.force.x for _, m, _ in data['/ft_sensor/wrench']])
+    assert abs(fx[:3].mean() - 30.0) < 1.0          # biased before the tare
+    assert abs(fx[-100:].mean()) < 0.2              # tared: only noise (0.2 N std) is left
+    diag = [m for _, m, _ in data['/diagnostics'] if m.status[0].name == 'ft_sensor'][-1]
+    assert {kv.key: kv.value for kv in diag.status[0].values}['tare_done'] == '1'

@@ -294,10 +294,57 @@ class _Acc:
     slow_sizes: set = field(default_factory=set)
     bad: int = 0                   # messages that could not be decoded
     bad_reason: str = ''
+    # Preallocated result arrays for the messages the indexes announce (``cap``), filled in
+    # file order up to ``pos``; what does not fit (or comes after a piece that did not)
+    # goes to the lists above and is concatenated at the end.
+    cap: int = 0
+    pos: int = 0
+    spill: bool = False
+    a_log: Any = None
+    a_stamp: Any = None
+    a_values: Any = None
 
     def see_first(self, log: int, frame: str) -> None:
         if self.first is None or log < self.first[0]:
             self.first = (log, frame)
+
+    def room(self, m: int) -> slice | None:
+        """A slice of the preallocated arrays for ``m`` more messages, or None."""
+        if self.spill or self.pos + m > self.cap:
+            self.spill = self.spill or m > 0
+            return None
+        if self.a_log is None:
+            self.a_log = np.empty(self.cap, np.int64)
+            if self.fixed or self.header:
+                self.a_stamp = np.empty(self.cap, np.int64)
+            if self.fixed:
+                self.a_values = np.empty((self.cap, len(FIXED_LAYOUT[self.type])))
+        s = slice(self.pos, self.pos + m)
+        self.pos += m
+        return s
+
+    def put(self, log: np.ndarray, stamp: np.ndarray | None, values: np.ndarray | None):
+        s = self.room(len(log))
+        if s is None:
+            self.log.append(log)
+            if stamp is not None:
+                self.stamp.append(stamp)
+            if values is not None:
+                self.values.append(values)
+            return
+        self.a_log[s] = log
+        if stamp is not None:
+            self.a_stamp[s] = stamp
+        if values is not None:
+            self.a_values[s] = values
+
+    def result(self, name: str, empty: np.ndarray) -> np.ndarray:
+        arena = {'log': self.a_log, 'stamp': self.a_stamp, 'values': self.a_values}[name]
+        parts = ([arena[:self.pos]] if arena is not None and self.pos else []) + \
+            getattr(self, name)
+        if not parts:
+            return empty
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 class _McapFile:
@@ -315,6 +362,8 @@ class _McapFile:
         self.chunks_of: dict[int, set[int]] = {}   # channel id -> chunk numbers (-1: loose)
         self._header_of: dict[int, bool] = {}
         self.unknown_channel_msgs = 0
+        self.indexed: dict[int, int] = {}   # channel id -> messages its indexes announce
+        self._scratch_buf = None
 
     # -- structure --------------------------------------------------------------------------
     def open(self) -> mmap.mmap:
@@ -355,6 +404,8 @@ class _McapFile:
                 elif op == _MESSAGE_INDEX:
                     if prev in (_CHUNK, _MESSAGE_INDEX) and self.chunks:
                         self.chunks[-1].indexes.append((body, ln))
+                        cid, alen = struct.unpack_from('<HI', mm, body)
+                        self.indexed[cid] = self.indexed.get(cid, 0) + alen // 16
                 elif op in (_SCHEMA, _CHANNEL):
                     self._definition(op, mm, body, end)
                 elif op == _MESSAGE:
@@ -587,27 +638,36 @@ class _McapFile:
             except _ChunkError as exc:
                 return exc
 
+        pool: list[np.ndarray] = []   # batch buffers are reused (fresh memory is slow)
+
         def submit(ex, nos):
-            buf = np.empty(sum(self.chunks[n].size for n in nos), np.uint8)
+            size = sum(self.chunks[n].size for n in nos)
+            big = next((b for b in pool if len(b) >= size), None)
+            if big is None:
+                big = np.empty(max(size, _BATCH_BYTES), np.uint8)
+            else:
+                pool.remove(big)
+            buf = big[:size]
             mv = memoryview(buf)
             futs, base = [], 0
             for n in nos:
                 ck = self.chunks[n]
                 futs.append((n, ex.submit(work, ck, mv[base:base + ck.size])))
                 base += ck.size
-            return nos, buf, futs
+            return nos, buf, futs, big
 
         with ThreadPoolExecutor(max_workers=_WORKERS) as ex:
-            ahead = deque()
-            for i, nos in enumerate(plan):
-                ahead.append(submit(ex, nos))
-                if i + 1 < len(plan) and len(ahead) < 2:
-                    continue
-                nos0, buf0, futs = ahead.popleft()
-                yield nos0, buf0, {n: f.result() for n, f in futs}
-            while ahead:
-                nos0, buf0, futs = ahead.popleft()
-                yield nos0, buf0, {n: f.result() for n, f in futs}
+            ahead: deque = deque()
+            i = 0
+            while i < len(plan) or ahead:
+                while i < len(plan) and len(ahead) < 2:   # this batch and the next
+                    ahead.append(submit(ex, plan[i]))
+                    i += 1
+                nos0, buf0, futs, big = ahead.popleft()
+                errors = {n: f.result() for n, f in futs}
+                yield nos0, buf0, errors
+                del buf0
+                pool.append(big)   # the caller is done with it
 
     def _decode_batch(self, batch: _Batch, accs: dict[str, _Acc]) -> None:
         buf = batch.buf
@@ -667,7 +727,8 @@ class _McapFile:
                 return False
         elif 4 + 8 > dlen:
             return False
-        rec = _records_view(buf, _fixed_dtype(k, acc.header, slen, reclen))[offs]
+        dt = _fixed_dtype(k, acc.header, slen, reclen)
+        rec = np.take(_records_view(buf, dt), offs, out=self._scratch(len(offs), dt))
         if not (np.all(rec['e0'] == 0) and np.all(rec['e1'] == 1)):
             return False
         frame = ''
@@ -679,17 +740,34 @@ class _McapFile:
                 if np.any(fr != fr[0]):
                     return False
                 frame = bytes(fr[0]).split(b'\x00', 1)[0].decode('utf-8', 'replace')
-        log = rec['log'].astype(np.int64)
-        acc.log.append(log)
-        acc.stamp.append(rec['sec'].astype(np.int64) * _NS + rec['nsec'])
-        if k:
-            v = rec['v']
-            order = _REORDER.get(acc.type)
-            acc.values.append(v[:, order] if order else np.ascontiguousarray(v))
-        else:
-            acc.values.append(np.empty((len(offs), 0)))
-        acc.see_first(int(log.min()), frame)
+        m = len(offs)
+        order = _REORDER.get(acc.type)
+        s = acc.room(m)
+        if s is None:   # more messages than the indexes announced: a separate piece
+            stamp = rec['sec'].astype(np.int64)
+            stamp *= _NS
+            stamp += rec['nsec']
+            acc.put(rec['log'].astype(np.int64), stamp,
+                    (rec['v'][:, order] if order else np.array(rec['v'])) if k else
+                    np.empty((m, 0)))
+        else:           # straight into the result arrays
+            np.copyto(acc.a_log[s], rec['log'], casting='unsafe')
+            stamp = acc.a_stamp[s]
+            np.multiply(rec['sec'], _NS, out=stamp, dtype=np.int64)
+            np.add(stamp, rec['nsec'], out=stamp)
+            if k and order:
+                np.take(rec['v'], order, axis=1, out=acc.a_values[s])
+            elif k:
+                acc.a_values[s] = rec['v']
+        acc.see_first(int(rec['log'].min()), frame)
         return True
+
+    def _scratch(self, m: int, dt: np.dtype) -> np.ndarray:
+        """A reusable output buffer for ``m`` elements of ``dt``."""
+        need = m * dt.itemsize
+        if self._scratch_buf is None or len(self._scratch_buf) < need:
+            self._scratch_buf = np.empty(max(need, 1 << 20), np.uint8)
+        return self._scratch_buf[:need].view(dt)
 
     def _fixed_slow(self, acc: _Acc, raw, offs, rlen) -> None:
         """One message at a time (frame_id or size not constant, or unusual encoding)."""
@@ -717,10 +795,9 @@ class _McapFile:
             if len(acc.slow_sizes) < 8:
                 acc.slow_sizes.add(ln - (_MSG_HEAD - 9))
         acc.slow += len(logs)
-        acc.log.append(np.array(logs, np.uint64).astype(np.int64))
-        acc.stamp.append(np.array(stamps, np.int64))
         v = np.array(vals, np.float64).reshape(len(vals), k)
-        acc.values.append(v[:, order] if order else v)
+        acc.put(np.array(logs, np.uint64).astype(np.int64), np.array(stamps, np.int64),
+                v[:, order] if order else v)
 
     def _other(self, acc: _Acc, raw, buf, offs, rlen) -> None:
         """Log times (and header stamps) only; messages() decodes these on demand."""
@@ -748,9 +825,7 @@ class _McapFile:
                         stamp[i] = sec * _NS + nsec
                     except (ValueError, struct.error):
                         pass
-        acc.log.append(log)
-        if stamp is not None:
-            acc.stamp.append(stamp)
+        acc.put(log, stamp, None)
         if acc.header and len(offs):
             i = int(np.argmin(log))
             o = int(offs[i])
@@ -844,7 +919,7 @@ class BagData:
             self._data[topic] = self._finish(topic, accs[topic])
 
     def _finish(self, topic: str, acc: _Acc) -> dict[str, Any]:
-        log = np.concatenate(acc.log) if acc.log else np.empty(0, np.int64)
+        log = acc.result('log', np.empty(0, np.int64))
         order = None
         if len(log) > 1 and np.any(log[1:] < log[:-1]):
             order = np.argsort(log, kind='stable')
@@ -853,11 +928,11 @@ class BagData:
                              'log': _readonly(log),
                              'frame': acc.first[1] if acc.first else ''}
         if acc.fixed or acc.header:
-            stamp = np.concatenate(acc.stamp) if acc.stamp else np.empty(0, np.int64)
+            stamp = acc.result('stamp', np.empty(0, np.int64))
             d['stamp'] = _readonly(stamp[order] if order is not None else stamp)
         if acc.fixed:
             k = len(FIXED_LAYOUT[acc.type])
-            vals = np.concatenate(acc.values) if acc.values else np.empty((0, k))
+            vals = acc.result('values', np.empty((0, k)))
             d['values'] = _readonly(vals[order] if order is not None else vals)
         if acc.slow:
             frames = ', '.join(repr(f) for f in sorted(acc.slow_frames))
@@ -1039,13 +1114,21 @@ def read_bag(path: str | Path) -> BagData:
     """
     path = Path(path)
     files = [_McapFile(p) for p in _mcap_files(path)]
-    accs: dict[str, _Acc] = {}
-    for f in files:
-        mm = f.open()
-        try:
-            f.scan(mm)
+    maps = []
+    try:
+        for f in files:
+            maps.append(f.open())
+            f.scan(maps[-1])
+        accs: dict[str, _Acc] = {}
+        for f in files:   # room for what the message indexes announce
+            for ch in f.channels.values():
+                acc = f.acc_for(ch, accs)
+                if acc is not None:
+                    acc.cap += f.indexed.get(ch.id, 0)
+        for f, mm in zip(files, maps):
             f.decode(mm, accs)
-        finally:
+    finally:
+        for mm in maps:
             _close(mm)
     firsts = [f._first_log for f in files if f._first_log is not None]
     t0 = min(firsts) if firsts else None

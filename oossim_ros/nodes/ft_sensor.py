@@ -1,11 +1,14 @@
-"""ft_sensor: raw flange wrench -> contact wrench on the mock-up (payload weight and
-inertia removed, seeded noise added)."""
+"""ft_sensor: raw flange wrench -> the sensor's measurement chain (bias, low-pass,
+range/saturation, quantisation, output rate; ~/tare removes the bias) -> contact wrench
+on the mock-up (payload weight and inertia removed, seeded noise added)."""
 
 import numpy as np
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
+from std_srvs.srv import Trigger
 
 from .. import rotation, topics
 from ..ft_compensation import FtCompensation
+from ..ft_sensor_model import FtSensorModel
 from . import messages
 from .runtime import run
 from .step_node import StepNode
@@ -19,18 +22,39 @@ class FtSensorNode(StepNode):
                                     np.reshape(p['payload_inertia'], (3, 3)), p['gravity'],
                                     p['compensate_inertia'],
                                     p['noise_force_std'], p['noise_torque_std'], p['seed'])
+        self.sensor = FtSensorModel(p['control_period'], bias=p['bias'],
+                                    cutoff_hz=p['filter_cutoff'], range_force=p['range_force'],
+                                    range_torque=p['range_torque'],
+                                    resolution_force=p['resolution_force'],
+                                    resolution_torque=p['resolution_torque'],
+                                    output_decimation=p['output_decimation'])
         self.pub = self.output(topics.FT_WRENCH, WrenchStamped)
         self.add_input(topics.TCP_POSE, PoseStamped, topics.FRAME_WORLD,
                        lambda m: messages.pose_vecs(m)[1])
         self.add_input(topics.TCP_TWIST, TwistStamped, topics.FRAME_WORLD, messages.twist_vec)
         self.add_input(topics.TCP_ACCEL, AccelStamped, topics.FRAME_WORLD, messages.accel_vec)
         self.add_input(topics.FT_RAW, WrenchStamped, topics.FRAME_SENSOR, messages.wrench_vec)
+        self.create_service(Trigger, '~/tare', self._on_tare)
+
+    def _on_tare(self, _request, response):
+        """Average the next tare_samples readings minus the payload's own load in each
+        sample (weight and inertial load): only the bias (and any contact) goes."""
+        self.sensor.start_tare(self.p['tare_samples'])
+        response.success = True
+        response.message = f"averaging the next {self.p['tare_samples']} samples"
+        self.get_logger().info('tare: ' + response.message)
+        return response
 
     def compute(self, stamp, values):
         R = rotation.to_matrix(rotation.normalize(values[topics.TCP_POSE.name]))
-        wrench = self.model.contact_wrench(values[topics.FT_RAW.name], R,
-                                           values[topics.TCP_TWIST.name],
-                                           values[topics.TCP_ACCEL.name])
+        twist, accel = values[topics.TCP_TWIST.name], values[topics.TCP_ACCEL.name]
+        measured = self.sensor.measure(values[topics.FT_RAW.name],
+                                       self.model.payload_load(R, twist, accel))
+        if self.sensor.saturated:
+            self.count('saturated_samples')
+        st = self.sensor.tare_status
+        self.counters['tare_done'] = int(st.state == 'done')
+        wrench = self.model.contact_wrench(measured, R, twist, accel)
         return [(self.pub, messages.wrench_msg(wrench, stamp, topics.FRAME_WORLD))]
 
 

@@ -29,8 +29,11 @@ PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup
               'contact_enabled', 'contact_position', 'contact_stiffness', 'contact_damping',
               'servo_kp_lin', 'servo_kd_lin', 'servo_kp_rot', 'servo_kd_rot',
               'initial_position', 'initial_orientation')
-LOOP_TOPICS = (topics.FT_RAW, topics.FT_WRENCH, topics.SAT_TWIST, topics.DELAY_TWIST,
-               topics.TDPA_TWIST)
+# Subscribers each loop topic has in the graph (without the recorder): start-up waits
+# until all of them are discovered, so no node misses the first steps.
+LOOP_CONSUMERS = {topics.FT_RAW: 1, topics.TCP_POSE: 1, topics.TCP_TWIST: 1, topics.TCP_ACCEL: 1,
+                  topics.FT_WRENCH: 2, topics.SAT_TWIST: 2, topics.DELAY_TWIST: 1,
+                  topics.TDPA_TWIST: 1}
 
 
 def com_to_point_twist(twist_com: np.ndarray, com_offset_world: np.ndarray) -> np.ndarray:
@@ -92,8 +95,10 @@ class RobotPlantNode(OossimNode):
             return False
         if not self._wait_for:
             return True
-        return all(self.count_publishers(t.name) > 0 and self.count_subscribers(t.name) > 0
-                   for t in LOOP_TOPICS)
+        recorder = int('recorder' in (n.strip() for n in self._wait_for))
+        return all(self.count_publishers(t.name) > 0 and
+                   self.count_subscribers(t.name) >= n + recorder
+                   for t, n in LOOP_CONSUMERS.items())
 
     def _on_startup_tick(self):
         now = time.monotonic()
