@@ -195,6 +195,13 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
     ],
     'robot_plant': [
         CONTROL_PERIOD, DIAG_PERIOD,
+        _s('plant', 'carrier', 'the robot: carrier (6-DoF position-servoed mechanism) or arm '
+           '(KR-120-class 6-axis arm with DC-motor joint servos)', ['carrier', 'arm']),
+        _s('plant_backend', 'mujoco', 'physics of the arm: mujoco (full contact) or pinocchio '
+           '(ABA + compliant contact)', ['mujoco', 'pinocchio']),
+        _i('arm_latency_periods', 3, "arm: the robot controller's interpolation latency",
+           0, 100),
+        _d('arm_servo_bandwidth', 10.0, 'arm: joint position-loop bandwidth', 0.1, 200, 'Hz'),
         _s('timing', 'lockstep', 'lockstep: step when the command arrives (sim time); '
            'realtime: wall-clock timer, last command held', ['lockstep', 'realtime']),
         _d('duration', 2.0, 'simulated duration of the run; 0 runs until stopped', 0, 1e6, 's'),

@@ -19,6 +19,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from .. import rotation, topics
+from ..arm_plant import ArmPlant
 from ..carrier_plant import CarrierPlant
 from ..push_schedule import PushSchedule
 from ..safety import SafetyLimits
@@ -27,8 +28,8 @@ from .runtime import OossimNode, run, qos_for
 
 PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup_size',
               'contact_enabled', 'contact_position', 'contact_stiffness', 'contact_damping',
-              'servo_kp_lin', 'servo_kd_lin', 'servo_kp_rot', 'servo_kd_rot',
               'initial_position', 'initial_orientation')
+CARRIER_KEYS = ('servo_kp_lin', 'servo_kd_lin', 'servo_kp_rot', 'servo_kd_rot')
 # Subscribers each loop topic has in the graph (without the recorder): start-up waits
 # until all of them are discovered, so no node misses the first steps.
 LOOP_CONSUMERS = {topics.FT_RAW: 1, topics.TCP_POSE: 1, topics.TCP_TWIST: 1, topics.TCP_ACCEL: 1,
@@ -48,7 +49,11 @@ class RobotPlantNode(OossimNode):
         p = self.p
         kw = {k: p[k] for k in PLANT_KEYS}
         kw['mockup_inertia'] = np.reshape(p['mockup_inertia'], (3, 3)).tolist()
-        self.plant = CarrierPlant(**kw)
+        if p['plant'] == 'arm':
+            self.plant = ArmPlant(backend=p['plant_backend'], latency_periods=p[
+                'arm_latency_periods'], servo_bandwidth=p['arm_servo_bandwidth'], **kw)
+        else:
+            self.plant = CarrierPlant(**kw, **{k: p[k] for k in CARRIER_KEYS})
         self.pushes = PushSchedule(p['push_schedule'], p['push_profile'])
         self.limits = SafetyLimits(**{k: p[k] for k in SafetyLimits.__dataclass_fields__})
         self.stop_cause: str | None = None
@@ -225,6 +230,8 @@ class RobotPlantNode(OossimNode):
         self.k += 1
         self._retries = 0
         self.counters['steps'] = self.k
+        for what, n in getattr(self.plant, 'limit_events', {}).items():
+            self.counters[f'limit_events:{what}'] = n
         self._publish_state()
         self.maybe_publish_diagnostics(self._stamp(self.k))
         if self.total_steps is not None and self.k >= self.total_steps:

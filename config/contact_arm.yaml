@@ -1,0 +1,39 @@
+# The contact scenario on the KR-120-class arm (plant: arm; world origin at the robot base).
+
+/**:
+  ros__parameters:
+    control_period: 0.001
+    seed: 0
+satellite_dynamics:
+  ros__parameters:
+    mass: 100.0
+    inertia: [6.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 6.0]
+    initial_position: [1.35, 0.0, 1.2]
+    initial_twist: [0.05, 0.0, 0.0, 0.0, 0.0, 0.0]
+ft_sensor:
+  ros__parameters:
+    payload_mass: 100.0
+    payload_com: [0.0, 0.0, -0.3]
+    noise_force_std: 0.2
+    noise_torque_std: 0.02
+delay_channel:
+  ros__parameters:
+    delay_ms: 0.0
+tdpa:
+  ros__parameters:
+    pc_mode: standard
+robot_plant:
+  ros__parameters:
+    timing: lockstep
+    duration: 1.0
+    initial_twist: [0.05, 0.0, 0.0, 0.0, 0.0, 0.0]
+    mockup_mass: 100.0
+    mockup_inertia: [6.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 6.0]
+    mockup_com: [0.0, 0.0, -0.3]
+    initial_position: [1.35, 0.0, 1.5]
+    plant: arm
+    plant_backend: mujoco
+    contact_enabled: true
+    contact_position: 1.665
+    contact_stiffness: 20000.0
+    contact_damping: 50.0
