@@ -3,6 +3,7 @@
 # oossim_ros.analysis.bag_data against plain mcap_ros2 on it.
 #   scripts/bench_decode.sh [--minutes 10] [--rate 1000] [--keep DIR]
 #                           [--mcap-ros2-limit N] [--flush-steps K] [--seed N]
+#                           [--bag EXISTING_BAG_DIR]   (time that bag instead)
 # Exit status 0 if a 10-minute 1 kHz bag is analysed in under 30 s.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"

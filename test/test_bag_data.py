@@ -236,7 +236,8 @@ def test_split_bag_files_are_merged(tmp_path):
     shutil.copy(next(a.glob('*.mcap')), both / 'split_0.mcap')
     shutil.copy(next(b.glob('*.mcap')), both / 'split_1.mcap')
     bag = read_bag(both)
-    np.testing.assert_array_equal(bag.values('/w')[:, 0], list(range(10)) + list(range(1000, 1010)))
+    np.testing.assert_array_equal(bag.values('/w')[:, 0],
+                                  list(range(10)) + list(range(1000, 1010)))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -400,10 +401,9 @@ def test_file_cut_at_an_arbitrary_byte(fixture_bag, tmp_path, where):
 
 def _counts_in_first_chunks(mcap: Path, n_chunks: int) -> dict[str, int]:
     """Messages per topic in the first ``n_chunks`` chunks, from mcap's own record reader."""
-    from mcap.records import Channel, Chunk, MessageIndex
+    from mcap.records import Chunk, MessageIndex
     from mcap.stream_reader import StreamReader
-    counts: dict[str, int] = {}
-    topic_of: dict[int, str] = {}
+    counts: dict[int, int] = {}
     seen = 0
     with open(mcap, 'rb') as f:
         for rec in StreamReader(f, emit_chunks=True).records:
@@ -428,6 +428,49 @@ def _record_end(data: bytes, limit: int) -> int:
             break
         pos += 9 + ln
     return pos
+
+
+def _all_arrays(bag, topics):
+    return {t: (bag.log_time(t).copy(), bag.stamp(t).copy(), bag.values(t).copy()) for t in topics}
+
+
+def _assert_same(a, b):
+    assert a.keys() == b.keys()
+    for t in a:
+        for x, y in zip(a[t], b[t]):
+            np.testing.assert_array_equal(x, y, err_msg=t)
+
+
+def test_wrong_message_index_falls_back_to_a_scan(fixture_bag, tmp_path):
+    import struct
+    bag_dir, _ = fixture_bag
+    src = next(bag_dir.glob('*.mcap'))
+    ref = _all_arrays(read_bag(src), FIXED_TOPICS)
+    ci = _chunks(src)[2]
+    data = bytearray(src.read_bytes())
+    at = min(ci.message_index_offsets.values()) + 9 + 2 + 4 + 8   # first entry's offset
+    (off,) = struct.unpack_from('<Q', data, at)
+    struct.pack_into('<Q', data, at, off + 1)
+    bad = tmp_path / 'bad_index.mcap'
+    bad.write_bytes(bytes(data))
+    bag = read_bag(bad)
+    assert not bag.truncated and bag.notes == []
+    _assert_same(_all_arrays(bag, FIXED_TOPICS), ref)
+
+
+def test_chunk_without_message_indexes_in_the_middle(fixture_bag, tmp_path):
+    bag_dir, _ = fixture_bag
+    src = next(bag_dir.glob('*.mcap'))
+    ref = _all_arrays(read_bag(src), FIXED_TOPICS)
+    data = src.read_bytes()
+    cis = _chunks(src)
+    for k in (5, 1):   # drop the index records of two chunks (the later one first)
+        start = cis[k].chunk_start_offset + cis[k].chunk_length
+        data = data[:start] + data[start + cis[k].message_index_length:]
+    (tmp_path / 'x.mcap').write_bytes(data)
+    bag = read_bag(tmp_path / 'x.mcap')
+    assert not bag.truncated
+    _assert_same(_all_arrays(bag, FIXED_TOPICS), ref)
 
 
 def test_corrupt_chunk_is_skipped_with_a_note(fixture_bag, tmp_path):

@@ -8,11 +8,16 @@
 * each chunk is decompressed (zstd / lz4 / none); the message indexes that follow it give the
   message record offsets; whatever they do not cover (schemas and channels written inside
   the chunk, messages of a missing or cut-off index) is found by scanning the gaps;
-* for the fixed-layout types (:data:`FIXED_LAYOUT`) the records of one channel in one chunk
-  are gathered in one numpy fancy-indexing step through a structured dtype laid over the
-  chunk buffer (record header, CDR encapsulation, ``header.stamp``, ``frame_id``, float64s).
+* consecutive chunks are decompressed by two worker threads into one buffer per batch
+  (~32 MiB; the next batch while the current one is decoded);
+* for the fixed-layout types (:data:`FIXED_LAYOUT`) the records of one channel in one batch
+  are gathered in one numpy fancy-indexing step (offset = message index entry) and viewed
+  through a structured dtype (record header, CDR encapsulation, ``header.stamp``,
+  ``frame_id``, float64s; CDR alignment relative to the byte after the 4-byte encapsulation
+  header), then written straight into result arrays preallocated from the index counts.
   That needs every message of the topic to have the same size and frame_id (true for this
-  project); otherwise that chunk of the topic is decoded message by message (a note says so).
+  project; verified per batch); otherwise those messages are decoded one by one (correct,
+  slower) and a note says so.
 
 Other types (JointState, DiagnosticArray, String, ...) keep only their log times (and header
 stamps, if the header is the first field); :meth:`BagData.messages` decodes them on demand
@@ -190,11 +195,25 @@ def _align8(n: int) -> int:
 
 
 def _records_view(buf: np.ndarray, dtype: np.dtype) -> np.ndarray:
-    """Every byte position of ``buf`` as the start of one ``dtype`` element (stride 1)."""
-    n = len(buf) - dtype.itemsize + 1
-    if n <= 0:
-        return np.empty(0, dtype)
-    return np.ndarray((n,), dtype=dtype, buffer=buf, offset=0, strides=(1,))
+    """Every byte position of ``buf`` as the start of one ``dtype`` element (stride 1).
+
+    Index it with an array of record offsets to gather those records: the gather runs on a
+    plain void dtype of the same size (several times faster than on the structured one) and
+    the result is viewed as ``dtype``.
+    """
+    return _Gather(buf, dtype)
+
+
+class _Gather:
+    def __init__(self, buf: np.ndarray, dtype: np.dtype):
+        self.dtype = dtype
+        void = np.dtype(f'V{dtype.itemsize}')
+        n = len(buf) - dtype.itemsize + 1
+        self.view = (np.ndarray((n,), dtype=void, buffer=buf, offset=0, strides=(1,))
+                     if n > 0 else np.empty(0, void))
+
+    def __getitem__(self, offsets: np.ndarray) -> np.ndarray:
+        return self.view[offsets].view(self.dtype)
 
 
 _INDEX_DT = np.dtype({'names': ['op', 'len', 'chan'], 'formats': ['u1', '<u8', '<u2'],
@@ -363,7 +382,6 @@ class _McapFile:
         self._header_of: dict[int, bool] = {}
         self.unknown_channel_msgs = 0
         self.indexed: dict[int, int] = {}   # channel id -> messages its indexes announce
-        self._scratch_buf = None
 
     # -- structure --------------------------------------------------------------------------
     def open(self) -> mmap.mmap:
@@ -419,7 +437,9 @@ class _McapFile:
                 elif op == _FOOTER:
                     saw_footer = True
             except (ValueError, struct.error) as exc:
-                self.notes.append(f'malformed record (opcode {op:#04x}) at byte {pos}: {exc}')
+                self.notes.append(f'{self.path.name}: malformed record (opcode {op:#04x}) at '
+                                  f'byte {pos} skipped: {exc}')
+                op = None   # message indexes after a broken chunk belong to no chunk
             prev = op
             pos = end
             if saw_footer:
@@ -728,7 +748,7 @@ class _McapFile:
         elif 4 + 8 > dlen:
             return False
         dt = _fixed_dtype(k, acc.header, slen, reclen)
-        rec = np.take(_records_view(buf, dt), offs, out=self._scratch(len(offs), dt))
+        rec = _records_view(buf, dt)[offs]   # (np.take would copy the strided view)
         if not (np.all(rec['e0'] == 0) and np.all(rec['e1'] == 1)):
             return False
         frame = ''
@@ -761,13 +781,6 @@ class _McapFile:
                 acc.a_values[s] = rec['v']
         acc.see_first(int(rec['log'].min()), frame)
         return True
-
-    def _scratch(self, m: int, dt: np.dtype) -> np.ndarray:
-        """A reusable output buffer for ``m`` elements of ``dt``."""
-        need = m * dt.itemsize
-        if self._scratch_buf is None or len(self._scratch_buf) < need:
-            self._scratch_buf = np.empty(max(need, 1 << 20), np.uint8)
-        return self._scratch_buf[:need].view(dt)
 
     def _fixed_slow(self, acc: _Acc, raw, offs, rlen) -> None:
         """One message at a time (frame_id or size not constant, or unusual encoding)."""

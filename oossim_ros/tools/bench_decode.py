@@ -2,6 +2,7 @@
 
     python -m oossim_ros.tools.bench_decode [--minutes 10] [--rate 1000] [--keep DIR]
                                             [--mcap-ros2-limit 500000] [--flush-steps 500]
+                                            [--seed N] [--bag EXISTING_BAG_DIR]
 
 Recording a 10-minute 1 kHz bag with the real graph would take about an hour, so this
 SYNTHESISES one with the project's own BagWriter: exactly the topics and message types the
@@ -217,18 +218,21 @@ def synthesize(bag_dir: str | Path, minutes: float = 10.0, rate: float = 1000.0,
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
 
-    from ..bag_writer import BagWriter
     import yaml
+
+    from ..bag_writer import BagWriter
 
     rng = np.random.default_rng(seed)
     period = int(round(_NS / rate))
     steps = int(round(minutes * 60 * rate))
     names = joint_names()
-    per_step = [t for t in topics.PER_STEP]
+    per_step = list(topics.PER_STEP)
     temps = [Template('/' + t.name.lstrip('/'), t.type, FRAMES.get(t.name, topics.FRAME_WORLD),
                       names) for t in per_step]
-    params = [np.column_stack([rng.uniform(0.1, 10, tp.n_values), rng.uniform(0.05, 2, tp.n_values),
-                               rng.uniform(0, 2 * np.pi, tp.n_values)]) for tp in temps]
+    params = [np.column_stack([rng.uniform(0.1, 10, tp.n_values),       # amplitude
+                               rng.uniform(0.05, 2, tp.n_values),       # frequency
+                               rng.uniform(0, 2 * np.pi, tp.n_values)])  # phase
+              for tp in temps]
     expected: dict = {tp.topic: {'log': [], 'stamp': [], 'values': [], 'frame': tp.frame or ''}
                       for tp in temps} if collect else {}
     count = 0
@@ -397,18 +401,28 @@ def main(argv: list[str] | None = None) -> int:
                     help='close a chunk every K steps (default 500: the recorder\'s 0.5 s '
                     'flush timer at 1 kHz real time; larger chunks close at 1 MiB anyway)')
     ap.add_argument('--seed', type=int, default=0)
+    ap.add_argument('--bag', metavar='DIR', help='time an existing bag (e.g. one kept with '
+                    '--keep, or a real run) instead of synthesising one')
     a = ap.parse_args(argv)
     if a.minutes <= 0 or a.rate <= 0:
         ap.error('--minutes and --rate must be positive')
     if a.keep and Path(a.keep).exists():
         ap.error(f'--keep {a.keep} already exists')
+    if a.bag and a.keep:
+        ap.error('--bag and --keep exclude each other')
     tmp = None
-    if a.keep:
+    if a.bag:
+        bag_dir = Path(a.bag)
+        if not bag_dir.is_dir():
+            ap.error(f'--bag {a.bag} is not a bag directory')
+    elif a.keep:
         bag_dir = Path(a.keep)
     else:
         tmp = Path(tempfile.mkdtemp(prefix='bench_decode.'))
         bag_dir = tmp / 'bench'
     try:
+        if a.bag:
+            return _timings(a, bag_dir, minutes=None)
         print(f'synthesising {a.minutes:g} min at {a.rate:g} Hz: {len(topics.PER_STEP)} topics '
               f'per step + diagnostics -> {bag_dir}', flush=True)
         last = [0.0]
@@ -426,42 +440,59 @@ def main(argv: list[str] | None = None) -> int:
         checked = check_cdr(bag_dir, gen['templates'])
         print(f'  CDR check: {checked} messages (first and last) deserialized by rclpy match '
               'their intended values and bag_data', flush=True)
-
-        ours_s, ours_n, bag = time_ours(bag_dir)
-        rows = [_row('bag_data: read_bag + values()', ours_n, ours_s)]
-        if bag.notes:
-            print('  notes:', *bag.notes, sep='\n    ')
-        if a.mcap_ros2_limit > 0:
-            m_s, m_n, samples = time_mcap_ros2(bag_dir, a.mcap_ros2_limit)
-            full = m_s / m_n * ours_n if m_n else float('nan')
-            how = 'measured' if m_n >= ours_n else f'{ours_n:,} msgs: ~{full:.0f} s extrapolated'
-            rows.append(_row('mcap_ros2: iter_decoded_messages', m_n, m_s, how))
-            bad = 0
-            for topic, i, log, msg in samples:   # the two readers agree on what they read
-                if bag.log_time(topic)[i] != log:
-                    bad += 1
-                elif bag.topics[topic] == 'geometry_msgs/msg/WrenchStamped':
-                    f_, t_ = msg.wrench.force, msg.wrench.torque
-                    bad += not np.array_equal(bag.values(topic)[i],
-                                              [f_.x, f_.y, f_.z, t_.x, t_.y, t_.z])
-            print(f'  cross-check with mcap_ros2: {len(samples)} samples, {bad} mismatches')
-        print()
-        print(f'{"reader":<34} {"messages":>12} {"seconds":>10} {"messages/s":>12}')
-        print('\n'.join(rows))
-        if a.mcap_ros2_limit > 0 and m_n:
-            print(f'speed-up: {(ours_n / ours_s) / (m_n / m_s):.0f}x')
-        scale = 10.0 / a.minutes * 1000.0 / a.rate
-        est = ours_s * scale
-        met = est < GOAL_S
-        extra = '' if scale == 1 else f' (extrapolated from {a.minutes:g} min at {a.rate:g} Hz)'
-        print(f'goal: 10-min 1 kHz bag analysed in < {GOAL_S:.0f} s: '
-              f'{"MET" if met else "NOT MET"} ({est:.1f} s{extra})')
-        return 0 if met else 1
+        return _timings(a, bag_dir, a.minutes * a.rate / 1000.0)
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
         elif a.keep:
             print(f'bag kept: {bag_dir}')
+
+
+def _timings(a, bag_dir: Path, minutes: float | None) -> int:
+    """Time both readers on ``bag_dir``; ``minutes``: equivalent minutes at 1 kHz (None: from
+    the bag's own /clock)."""
+    size = sum(p.stat().st_size for p in bag_dir.glob('*.mcap'))
+    t_cpu = time.process_time()
+    ours_s, ours_n, bag = time_ours(bag_dir)
+    ours_cpu = time.process_time() - t_cpu
+    if minutes is None:
+        steps = bag.count('/clock') if bag.has('/clock') else 0
+        minutes = steps / 60_000.0
+        print(f'bag {bag_dir}: {ours_n:,} messages, {size / 1e6:.1f} MB, '
+              f'{steps:,} clock steps ({minutes:.2f} min at 1 kHz)')
+    from ..analysis import bag_data
+    rows = [_row('bag_data: read_bag + values()', ours_n, ours_s,
+                 f'CPU {ours_cpu:.2f} s (main + {bag_data._WORKERS} decompression threads)')]
+    if bag.notes:
+        print('  notes:', *bag.notes, sep='\n    ')
+    m_n = 0
+    if a.mcap_ros2_limit > 0:
+        m_s, m_n, samples = time_mcap_ros2(bag_dir, a.mcap_ros2_limit)
+        full = m_s / m_n * ours_n if m_n else float('nan')
+        how = 'measured' if m_n >= ours_n else f'{ours_n:,} msgs: ~{full:.0f} s extrapolated'
+        rows.append(_row('mcap_ros2: iter_decoded_messages', m_n, m_s, how))
+        bad = 0
+        for topic, i, log, msg in samples:   # the two readers agree on what they read
+            if bag.log_time(topic)[i] != log:
+                bad += 1
+            elif bag.topics[topic] == 'geometry_msgs/msg/WrenchStamped':
+                f_, t_ = msg.wrench.force, msg.wrench.torque
+                bad += not np.array_equal(bag.values(topic)[i],
+                                          [f_.x, f_.y, f_.z, t_.x, t_.y, t_.z])
+        print(f'  cross-check with mcap_ros2: {len(samples)} samples, {bad} mismatches')
+    print()
+    print(f'{"reader":<34} {"messages":>12} {"seconds":>10} {"messages/s":>12}')
+    print('\n'.join(rows))
+    if m_n:
+        print(f'speed-up: {(ours_n / ours_s) / (m_n / m_s):.0f}x')
+    scale = 10.0 / minutes if minutes else float('nan')
+    est = ours_s * scale
+    met = est < GOAL_S
+    extra = '' if abs(scale - 1) < 1e-9 else \
+        f' (extrapolated linearly from {minutes:g} min at 1 kHz)'
+    print(f'goal: 10-min 1 kHz bag analysed in < {GOAL_S:.0f} s: '
+          f'{"MET" if met else "NOT MET"} ({est:.1f} s{extra})')
+    return 0 if met else 1
 
 
 if __name__ == '__main__':
