@@ -190,3 +190,17 @@ def test_tare_service_removes_the_sensor_bias(tmp_path):
     assert abs(fx[-100:].mean()) < 0.2              # tared: only noise (0.2 N std) is left
     diag = [m for _, m, _ in data['/diagnostics'] if m.status[0].name == 'ft_sensor'][-1]
     assert {kv.key: kv.value for kv in diag.status[0].values}['tare_done'] == '1'
+
+
+def test_recorder_killed_leaves_a_readable_bag_and_the_analysis_says_what_was_lost(tmp_path):
+    import sys
+    rc, out, err, bag = run_and_kill(tmp_path, 'recorder', duration=1.5)
+    assert rc == 1 and 'node recorder died during the run' in err
+    assert not (bag / 'metadata.yaml').exists()          # never closed
+    r = subprocess.run([sys.executable, '-m', 'oossim_ros.tools.analyze', str(bag)],
+                       capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert 'file truncated' in r.stdout and 'lost' in r.stdout
+    from oossim_ros.analysis.bag_data import read_bag
+    data = read_bag(bag)
+    assert data.truncated and data.count('/clock') > 50

@@ -22,8 +22,9 @@ from .. import __version__, topics
 from ..parameters import BOOL, DOUBLE, DOUBLE_ARRAY, INT, NODE_PARAMETERS, ParameterError
 
 # Lockstep loses a step if a message is lost: reliable, with room for bursts (a slow
-# reader, e.g. the recorder, loses samples only when a writer's history overflows).
-LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+# reader, e.g. the recorder, loses samples only when a writer's history overflows;
+# depth 1000 measured no faster or safer than 100 in lockstep).
+LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
