@@ -45,6 +45,7 @@ python -m oossim_ros.tools.prepare_run --config-dir "$OOSSIM_ROOT/config" \
   --scenario "$scenario" --bag-dir "$out" --output "$params" "${prep_args[@]}" \
   || { rm -rf "$work"; exit 2; }
 
+run_epoch=$(( $(date +%s) - 1 ))   # shared-memory files from here on are this run's
 export ROS_DOMAIN_ID="${OOSSIM_DOMAIN_ID:-$(( (RANDOM % 99) + 1 ))}"   # tests use 100-199
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT=0
@@ -123,6 +124,7 @@ finish() {  # collect exit codes and logs, print the summary and the bag directo
     [ -f "$work/logs/$n.log" ] && grep -h -E "error|Traceback" "$work/logs/$n.log" >&2 || true
   done
   rm -rf "$work"
+  python -m oossim_ros.tools.shm_clean --since "$run_epoch" >&2 || true
   echo "$out"
   exit "$code"
 }

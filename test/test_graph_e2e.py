@@ -184,6 +184,7 @@ def test_sigint_stops_everything_and_leaves_a_readable_bag(tmp_path):
     import time
     from conftest import ROOT, next_domain_id
     domain = next_domain_id()
+    started = time.time() - 1
     bag = tmp_path / 'interrupted'
     proc = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '600',
                              '--out', str(bag)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -199,6 +200,11 @@ def test_sigint_stops_everything_and_leaves_a_readable_bag(tmp_path):
     assert proc.returncode == 130
     assert out.strip().splitlines()[-1] == str(bag)
     assert processes_in_domain(domain) == []
+    from pathlib import Path
+    left = [f.name for f in Path('/dev/shm').glob('*fastrtps*') if f.stat().st_mtime >= started
+            and f.name.startswith(('fastrtps_', 'sem.fastrtps_'))]
+    from oossim_ros.tools.shm_clean import in_use
+    assert [f for f in left if f'/dev/shm/{f}' not in in_use()] == [], left
     data = read_topics(bag)
     n = len(data['/clock'])
     assert n > 50, n
