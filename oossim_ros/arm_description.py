@@ -51,6 +51,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from . import rotation
 from .plant import Payload
 
 GRAVITY = (0.0, 0.0, -9.81)
@@ -87,27 +88,6 @@ def matrix_rpy(m: np.ndarray) -> tuple[float, float, float]:
     if abs(abs(pitch) - math.pi / 2) < 1e-12:          # gimbal lock: put it all in yaw
         return 0.0, pitch, math.atan2(-m[0, 1], m[1, 1])
     return math.atan2(m[2, 1], m[2, 2]), pitch, math.atan2(m[1, 0], m[0, 0])
-
-
-def matrix_quat(m: np.ndarray) -> np.ndarray:
-    """Unit quaternion w, x, y, z (w ≥ 0) of a rotation matrix."""
-    m = np.asarray(m, float)
-    t = np.trace(m)
-    if t > 0:
-        s = 2.0 * math.sqrt(1.0 + t)
-        q = np.array([0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s,
-                      (m[1, 0] - m[0, 1]) / s])
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
-        q = np.empty(4)
-        q[0] = (m[k, j] - m[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (m[j, i] + m[i, j]) / s
-        q[1 + k] = (m[k, i] + m[i, k]) / s
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
 
 
 def _n(x) -> str:
@@ -313,7 +293,7 @@ class ArmDescription:
         body = []
         depth = 2
         for j, a in zip(self.joints, arm):
-            quat = matrix_quat(rpy_matrix(j.rpy))
+            quat = rotation.from_matrix(rpy_matrix(j.rpy))
             body.append(f'{ind * depth}<body name="{j.link}" pos="{_f(j.origin)}" '
                         f'quat="{_f(quat)}">')
             body.append(f'{ind * (depth + 1)}{self._mj_inertial(j.inertial)}')
@@ -328,11 +308,11 @@ class ArmDescription:
         imp = f'{_n(solimp)} {_n(solimp)} 0.001 0.5 2'
         d = ind * depth
         body += [
-            f'{d}<site name="flange" pos="{_f(self.flange_xyz)}" quat="{_f(matrix_quat(rf))}"/>',
+            f'{d}<site name="flange" pos="{_f(self.flange_xyz)}" quat="{_f(rotation.from_matrix(rf))}"/>',
             f'{d}<body name="ft_adapter" pos="{_f(self.flange_xyz)}" '
-            f'quat="{_f(matrix_quat(rf))}">',
+            f'quat="{_f(rotation.from_matrix(rf))}">',
             f'{d}{ind}{self._mj_inertial(self.adapter)}',
-            f'{d}{ind}<body name="mockup" pos="{_f(ps)}" quat="{_f(matrix_quat(rs))}">',
+            f'{d}{ind}<body name="mockup" pos="{_f(ps)}" quat="{_f(rotation.from_matrix(rs))}">',
             f'{d}{ind * 2}<inertial pos="{_f(pay.com)}" mass="{float(pay.mass)!r}" '
             f'fullinertia="{_f([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])}"/>',
             f'{d}{ind * 2}<geom name="mockup_box" type="box" size="{_f([sx / 2, sy / 2, sz / 2])}" '

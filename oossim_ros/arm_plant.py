@@ -69,6 +69,8 @@ from . import rotation
 from .arm_description import FLANGE_DOWN, GRAVITY, ArmDescription
 from .dc_motor import DCMotorBank, LatencyFifo, MotorParams, design_gains, kr120_motor_params
 from .plant import Payload, Plant
+from .plant import check_number as _number
+from .plant import check_vector as _vector
 
 CONTACT_IMPEDANCE = 1e-4         # constant solimp d of the MuJoCo wall contact (see below)
 FACE_CONTACTS = 4                # corner contacts of a face-on box against the plane
@@ -112,30 +114,10 @@ DEFAULTS: dict[str, Any] = dict(
 
 
 # --- parameter checks ------------------------------------------------------------------------
-def _number(name: str, value: Any, lo: float, hi: float, *, open_lo: bool = False) -> float:
-    ok = isinstance(value, (int, float, np.number)) and not isinstance(value, bool)
-    v = float(value) if ok else math.nan
-    if not (math.isfinite(v) and (v > lo if open_lo else v >= lo) and v <= hi):
-        rng = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
-        raise ValueError(f'parameter {name}={value!r} is out of range; allowed: {rng}')
-    return v
-
-
 def _integer(name: str, value: Any, lo: int, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
         raise ValueError(f'parameter {name}={value!r} must be an integer in [{lo}, {hi}]')
     return int(value)
-
-
-def _vector(name: str, value: Any, n: int, bound: float) -> np.ndarray:
-    try:
-        v = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        v = np.full(1, math.nan)
-    if v.size != n or not np.all(np.isfinite(v)) or np.any(np.abs(v) > bound):
-        raise ValueError(f'parameter {name}={value!r} must be {n} finite numbers '
-                         f'in [{-bound:g}, {bound:g}]')
-    return v
 
 
 def _inertia(value: Any, mass: float, size: np.ndarray) -> np.ndarray:

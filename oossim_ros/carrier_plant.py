@@ -57,6 +57,8 @@ import numpy as np
 
 from . import rotation
 from .plant import Payload, Plant
+from .plant import check_number as _number
+from .plant import check_vector as _vector
 
 JOINT_NAMES = ['carrier_x', 'carrier_y', 'carrier_z',
                'carrier_yaw', 'carrier_pitch', 'carrier_roll']
@@ -129,26 +131,6 @@ _MJCF = """<mujoco model="oossim_carrier">
 
 def _fmt(v: Sequence[float]) -> str:
     return ' '.join(repr(float(x)) for x in v)
-
-
-def _number(name: str, value: Any, lo: float, hi: float, *, open_lo: bool = False) -> float:
-    ok = isinstance(value, (int, float, np.number)) and not isinstance(value, bool)
-    v = float(value) if ok else math.nan
-    if not (math.isfinite(v) and (v > lo if open_lo else v >= lo) and v <= hi):
-        rng = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
-        raise ValueError(f'parameter {name}={value!r} is out of range; allowed: {rng}')
-    return v
-
-
-def _vector(name: str, value: Any, n: int, bound: float) -> np.ndarray:
-    try:
-        v = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        v = np.full(1, math.nan)
-    if v.size != n or not np.all(np.isfinite(v)) or np.any(np.abs(v) > bound):
-        raise ValueError(f'parameter {name}={value!r} must be {n} finite numbers '
-                         f'in [{-bound:g}, {bound:g}]')
-    return v
 
 
 def _zyx(r: np.ndarray) -> tuple[float, float, float]:

@@ -8,8 +8,10 @@ origin and angular velocity, both in world axes. Wrenches are ``[f, τ]``.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -79,3 +81,24 @@ class Plant(ABC):
     @abstractmethod
     def mockup_com_world(self) -> np.ndarray:
         """(3,) mock-up centre of mass in world, m."""
+
+
+# --- parameter checks shared by the plants (ValueError naming the parameter) ---
+def check_number(name: str, value: Any, lo: float, hi: float, *, open_lo: bool = False) -> float:
+    ok = isinstance(value, (int, float, np.number)) and not isinstance(value, bool)
+    v = float(value) if ok else math.nan
+    if not (math.isfinite(v) and (v > lo if open_lo else v >= lo) and v <= hi):
+        rng = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
+        raise ValueError(f'parameter {name}={value!r} is out of range; allowed: {rng}')
+    return v
+
+
+def check_vector(name: str, value: Any, n: int, bound: float) -> np.ndarray:
+    try:
+        v = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        v = np.full(1, math.nan)
+    if v.size != n or not np.all(np.isfinite(v)) or np.any(np.abs(v) > bound):
+        raise ValueError(f'parameter {name}={value!r} must be {n} finite numbers '
+                         f'in [{-bound:g}, {bound:g}]')
+    return v
