@@ -48,7 +48,9 @@ def test_delay_models_through_the_graph(tmp_path):
     """Jitter, loss and a measurement-path delay: effective delays within their bounds,
     losses counted, the loop still runs every step."""
     import numpy as np
-    from bag_io import read_topics
+    from rclpy.serialization import deserialize_message
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from bag_io import per_step, read_topics
     bag = tmp_path / 'bag'
     r = subprocess.run(['bash', str(ROOT / 'scripts/run_sim.sh'), '--delay-ms', '10',
                         '--jitter-ms', '4', '--loss', '0.1', '--measurement-delay-ms', '3',
@@ -56,8 +58,11 @@ def test_delay_models_through_the_graph(tmp_path):
                        timeout=300, env=dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())))
     assert r.returncode == 0, r.stderr
     data = read_topics(bag)
-    eff = np.array([[m.vector.x, m.vector.y] for _, m, _ in data['/delay/effective']])
-    assert len(eff) == 501 and len(data['/delay/wrench']) == 501
+
+    def steps(topic, typ):      # one message per step (a lockstep re-send repeats a step)
+        return [deserialize_message(raw, typ) for raw in per_step(data[topic])]
+    eff = np.array([[m.vector.x, m.vector.y] for m in steps('/delay/effective', Vector3Stamped)])
+    assert len(eff) == 501 and len(per_step(data['/delay/wrench'])) == 501
     assert eff[:, 0].min() >= 0.010 - 1e-12
     assert eff[:, 1].min() == pytest.approx(0.003) and eff[:, 1].max() == pytest.approx(0.003)
     assert eff[:, 0].max() > 0.014          # jitter and losses lengthen the delay
@@ -65,6 +70,6 @@ def test_delay_models_through_the_graph(tmp_path):
     counters = {kv.key: int(kv.value) for kv in diag.status[0].values}
     assert 20 <= counters['command_lost'] <= 80        # 10 % of 500
     # the satellite integrates the delayed wrench: stamps k carry the wrench of k − 3
-    raw = np.array([m.wrench.force.x for _, m, _ in data['/ft_sensor/wrench']])
-    delayed = np.array([m.wrench.force.x for _, m, _ in data['/delay/wrench']])
+    raw = np.array([m.wrench.force.x for m in steps('/ft_sensor/wrench', WrenchStamped)])
+    delayed = np.array([m.wrench.force.x for m in steps('/delay/wrench', WrenchStamped)])
     np.testing.assert_array_equal(delayed[3:], raw[:-3])
