@@ -70,6 +70,7 @@ from .arm_description import FLANGE_DOWN, GRAVITY, ArmDescription
 from .dc_motor import DCMotorBank, LatencyFifo, MotorParams, design_gains, kr120_motor_params
 from .plant import Payload, Plant
 from .plant import check_number as _number
+from .plant import check_inertia as _inertia
 from .plant import check_vector as _vector
 
 CONTACT_IMPEDANCE = 1e-4         # constant solimp d of the MuJoCo wall contact (see below)
@@ -118,31 +119,6 @@ def _integer(name: str, value: Any, lo: int, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
         raise ValueError(f'parameter {name}={value!r} must be an integer in [{lo}, {hi}]')
     return int(value)
-
-
-def _inertia(value: Any, mass: float, size: np.ndarray) -> np.ndarray:
-    if value is None:
-        sx, sy, sz = size
-        return np.diag([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy]) * mass / 12
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        a = np.full(1, math.nan)
-    if a.size == 3:
-        a = np.diag(a.reshape(3))
-    elif a.size == 9:
-        a = a.reshape(3, 3)
-    ok = a.shape == (3, 3) and bool(np.all(np.isfinite(a)))
-    if ok:
-        ok = bool(np.allclose(a, a.T, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(a).max())))
-    if ok:
-        ev = np.linalg.eigvalsh(a)
-        ok = ev[0] > 0 and ev[0] + ev[1] >= ev[2] * (1 - 1e-9)
-    if not ok:
-        raise ValueError(f'parameter mockup_inertia={value!r} must be 3 diagonal or 3x3 '
-                         'symmetric positive definite values (kg*m^2) whose principal '
-                         'moments satisfy the triangle inequality')
-    return a
 
 
 def _twist(value: Any, name: str) -> np.ndarray:

@@ -58,6 +58,7 @@ import numpy as np
 from . import rotation
 from .plant import Payload, Plant
 from .plant import check_number as _number
+from .plant import check_inertia
 from .plant import check_vector as _vector
 
 JOINT_NAMES = ['carrier_x', 'carrier_y', 'carrier_z',
@@ -171,7 +172,7 @@ class CarrierPlant(Plant):
         if np.any(size <= 0):
             raise ValueError(f'parameter mockup_size={p["mockup_size"]!r} must be > 0 (m)')
         com = _vector('mockup_com', p['mockup_com'], 3, 100.0)
-        inertia = self._inertia(p['mockup_inertia'], mass, size)
+        inertia = check_inertia(p['mockup_inertia'], mass, size)
         self.contact_enabled = p['contact_enabled']
         if not isinstance(self.contact_enabled, (bool, np.bool_)):
             raise ValueError(f'parameter contact_enabled={self.contact_enabled!r} must be a bool')
@@ -245,31 +246,6 @@ class CarrierPlant(Plant):
         self._ang_d = np.zeros(3)           # last hinge setpoint (for unwrapping)
 
     # --- construction helpers -------------------------------------------------------------
-    @staticmethod
-    def _inertia(value: Any, mass: float, size: np.ndarray) -> np.ndarray:
-        if value is None:
-            sx, sy, sz = size
-            return np.diag([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy]) * mass / 12
-        try:
-            a = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            a = np.full(1, math.nan)
-        if a.size == 3:
-            a = np.diag(a.reshape(3))
-        elif a.size == 9:
-            a = a.reshape(3, 3)
-        ok = a.shape == (3, 3) and bool(np.all(np.isfinite(a)))
-        if ok:
-            ok = bool(np.allclose(a, a.T, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(a).max())))
-        if ok:
-            ev = np.linalg.eigvalsh(a)
-            ok = ev[0] > 0 and ev[0] + ev[1] >= ev[2] * (1 - 1e-9)
-        if not ok:
-            raise ValueError(f'parameter mockup_inertia={value!r} must be 3 diagonal or 3x3 '
-                             'symmetric positive definite values (kg*m^2) whose principal '
-                             'moments satisfy the triangle inequality')
-        return a
-
     def _check_servo_stability(self) -> None:
         """The discretised servo (mass matrix at the start) must stay stable with both gains
         doubled (gain margin 2)."""

@@ -102,3 +102,30 @@ def check_vector(name: str, value: Any, n: int, bound: float) -> np.ndarray:
         raise ValueError(f'parameter {name}={value!r} must be {n} finite numbers '
                          f'in [{-bound:g}, {bound:g}]')
     return v
+
+
+def check_inertia(value: Any, mass: float, size: np.ndarray) -> np.ndarray:
+    """Mock-up inertia about the COM: None (uniform box), 3 diagonal values or 3x3; must be
+    symmetric positive definite and physically realisable (triangle inequality)."""
+    if value is None:
+        sx, sy, sz = size
+        return np.diag([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy]) * mass / 12
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        a = np.full(1, math.nan)
+    if a.size == 3:
+        a = np.diag(a.reshape(3))
+    elif a.size == 9:
+        a = a.reshape(3, 3)
+    ok = a.shape == (3, 3) and bool(np.all(np.isfinite(a)))
+    if ok:
+        ok = bool(np.allclose(a, a.T, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(a).max())))
+    if ok:
+        ev = np.linalg.eigvalsh(a)
+        ok = ev[0] > 0 and ev[0] + ev[1] >= ev[2] * (1 - 1e-9)
+    if not ok:
+        raise ValueError(f'parameter mockup_inertia={value!r} must be 3 diagonal or 3x3 '
+                         'symmetric positive definite values (kg*m^2) whose principal '
+                         'moments satisfy the triangle inequality')
+    return a
