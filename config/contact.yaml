@@ -8,7 +8,7 @@ satellite_dynamics:
   ros__parameters:
     mass: 100.0
     inertia: [6.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 6.0]
-    initial_position: [0.0, 0.0, 1.2]
+    initial_position: [1.35, 0.0, 1.2]
     initial_twist: [0.05, 0.0, 0.0, 0.0, 0.0, 0.0]
 ft_sensor:
   ros__parameters:
@@ -21,6 +21,7 @@ delay_channel:
     delay_ms: 0.0
 tdpa:
   ros__parameters:
+    mockup_com: [0.0, 0.0, -0.3]
     pc_mode: standard
 robot_plant:
   ros__parameters:
@@ -30,8 +31,8 @@ robot_plant:
     mockup_mass: 100.0
     mockup_inertia: [6.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 6.0]
     mockup_com: [0.0, 0.0, -0.3]
-    initial_position: [0.0, 0.0, 1.5]
+    initial_position: [1.35, 0.0, 1.5]
     contact_enabled: true
-    contact_position: 0.315
+    contact_position: 1.665
     contact_stiffness: 20000.0
     contact_damping: 50.0

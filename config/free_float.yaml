@@ -8,7 +8,7 @@ satellite_dynamics:
   ros__parameters:
     mass: 100.0
     inertia: [6.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 6.0]
-    initial_position: [0.0, 0.0, 1.2]
+    initial_position: [1.35, 0.0, 1.2]
 ft_sensor:
   ros__parameters:
     payload_mass: 100.0
@@ -20,6 +20,7 @@ delay_channel:
     delay_ms: 0.0
 tdpa:
   ros__parameters:
+    mockup_com: [0.0, 0.0, -0.3]
     pc_mode: standard
 robot_plant:
   ros__parameters:
@@ -28,7 +29,7 @@ robot_plant:
     mockup_mass: 100.0
     mockup_inertia: [6.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 6.0]
     mockup_com: [0.0, 0.0, -0.3]
-    initial_position: [0.0, 0.0, 1.5]
+    initial_position: [1.35, 0.0, 1.5]
     contact_enabled: false
     push_schedule: [0.1, 0.1, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     push_profile: constant

@@ -167,7 +167,7 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _v('inertia', [6.0, 0, 0, 0, 6.0, 0, 0, 0, 6.0],
            'inertia tensor I about the centre of mass, body frame, row-major 3x3',
            -1e6, 1e6, 'kg*m^2'),
-        _v('initial_position', [0.0, 0.0, 1.2], 'initial centre-of-mass position (world)',
+        _v('initial_position', [1.35, 0.0, 1.2], 'initial centre-of-mass position (world)',
            -100, 100, 'm'),
         _v('initial_orientation', [1.0, 0.0, 0.0, 0.0],
            'initial attitude quaternion w, x, y, z (body to world)', -1, 1),
@@ -192,10 +192,21 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _d('beta_max', 1.0, 'saturation of the damping beta', 0, 1e6, 'm/(N*s)'),
         _d('force_epsilon', 1e-3, 'below this |F| no damping is applied (energy kept pending)',
            0, 1e3, 'N'),
+        _s('observer', 'channel', 'what the controller keeps passive: delay (the delay port, '
+           'commanded twists) or channel (also the robot: measured mock-up twist)',
+           ['delay', 'channel']),
+        _v('mockup_com', [0.0, 0.0, -0.3], 'mock-up centre of mass in the sensor frame (to '
+           'move the measured twist to the COM)', -5, 5, 'm'),
+        _i('plant_lag_periods', 5, 'channel observer: cycles before the damping shows in the '
+           'measured twist (that much dissipation is counted in flight)', 0, 1000),
+        _d('correction_rate', 2.0, 'channel observer: largest change of the damping correction '
+           'beta*F per second', 1e-6, 1e6, 'm/s^2'),
+        _d('channel_force_min', 2.0, 'channel observer: it damps only while |F| is at least '
+           'this (above the sensor noise)', 0, 1e4, 'N'),
     ],
     'robot_plant': [
         CONTROL_PERIOD, DIAG_PERIOD,
-        _s('plant', 'carrier', 'the robot: carrier (6-DoF position-servoed mechanism) or arm '
+        _s('plant', 'arm', 'the robot: carrier (6-DoF position-servoed mechanism) or arm '
            '(KR-120-class 6-axis arm with DC-motor joint servos)', ['carrier', 'arm']),
         _s('plant_backend', 'mujoco', 'physics of the arm: mujoco (full contact) or pinocchio '
            '(ABA + compliant contact)', ['mujoco', 'pinocchio']),
@@ -214,7 +225,7 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'before the protective stop', 0.01, 600, 's'),
         _d('max_speed', 0.5, 'safety limit: commanded mock-up speed', 0.0, 100, 'm/s'),
         _d('max_angular_speed', 1.0, 'safety limit: commanded angular speed', 0.0, 100, 'rad/s'),
-        _d('max_acceleration', 5.0, 'safety limit: commanded acceleration', 0.0, 1e4, 'm/s^2'),
+        _d('max_acceleration', 50.0, 'safety limit: commanded acceleration', 0.0, 1e4, 'm/s^2'),
         _d('max_angular_acceleration', 10.0, 'safety limit: commanded angular acceleration',
            0.0, 1e4, 'rad/s^2'),
         _d('max_contact_force', 2000.0, 'safety limit: contact force on the mock-up', 0.0, 1e6,
@@ -234,11 +245,11 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _v('mockup_com', [0.0, 0.0, -0.3], 'mock-up centre of mass in the sensor frame',
            -5, 5, 'm'),
         _v('mockup_size', [0.6, 0.6, 0.6], 'mock-up box edge lengths', 0.01, 10, 'm'),
-        _v('initial_position', [0.0, 0.0, 1.5], 'initial FT sensor origin (world)', -100, 100, 'm'),
+        _v('initial_position', [1.35, 0.0, 1.5], 'initial FT sensor origin (world)', -100, 100, 'm'),
         _v('initial_orientation', [1.0, 0.0, 0.0, 0.0],
            'initial sensor attitude quaternion w, x, y, z', -1, 1),
         _b('contact_enabled', True, 'place the contact object (a wall facing -x)'),
-        _d('contact_position', 0.315, 'x of the contact object face (world)', -100, 100, 'm'),
+        _d('contact_position', 1.665, 'x of the contact object face (world)', -100, 100, 'm'),
         _d('contact_stiffness', 2e4, 'contact stiffness', 1.0, 1e8, 'N/m'),
         _d('contact_damping', 50.0, 'contact damping', 0.0, 1e6, 'N*s/m'),
         Spec('push_schedule', DOUBLE_ARRAY, [0.0] * 8,

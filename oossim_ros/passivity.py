@@ -19,17 +19,33 @@ D = −(W(k) + E_d(k−1)) > 0 (see `optimal_beta`):
     min_β ‖v1d + β∘F − v1‖²  s.t.  T·Σ_i β_i F_i² = D,  0 ≤ β_i ≤ β_max,
 with β_i = 0 on axes where |F_i| ≤ force_epsilon. If β_max on every usable axis
 cannot dissipate D, it saturates there (like the standard mode).
+Channel observer (DESIGN §2b variant): the robot's own servo lag is a second active
+element behind the controller. With the mock-up's measured COM twist v_m(k),
+    W_c(k) = Σ T·F(k)ᵀ(v_m(k) − v1(k))
+is the energy the whole channel (delay + controller + plant) has absorbed; it already
+contains what the controller's damping achieved, so it is not credited with E_d. With
+``observer='channel'`` the controller dissipates D = max(−(W + E_d), D_c) each cycle:
+the delay port stays passive at every sample as before. The channel's damping shows in
+v_m only after the plant's lag, so D_c = −(W_c + E_d of the last ``plant_lag_periods``
+cycles, still in flight); D_c acts only in contact (‖F‖ ≥ ``channel_force_min``: white
+sensor noise never shows in v_m, so damping it would never end), and its correction β∘F
+moves by at most ``correction_rate``·T per cycle, up and down (a robot cannot follow
+velocity steps): unmet D_c stays pending, a ramp-out may dissipate a little more. W_c dips by about the energy of the lag, then
+recovers. W_p = W_c − (W + E_d) = Σ T·F·(v_m − v2) is the plant's share.
 DESIGN.md writes v2 = v1d − β·Fc with Fc the wrench the mock-up exerts; here F = −Fc.
 """
 
 from __future__ import annotations
 
+import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 PC_MODES = ('off', 'standard', 'optimal')
+OBSERVERS = ('delay', 'channel')
 
 
 @dataclass
@@ -39,6 +55,8 @@ class PassivityOutput:
     observed: float          # W(k)
     dissipated: float        # E_d(k)
     saturated: bool          # β hit β_max: part of the active energy left pending
+    channel: float = 0.0     # W_c(k) (0 without a measured twist)
+    plant: float = 0.0       # W_p(k) = W_c − (W + E_d)
 
     @property
     def passivity(self) -> float:
@@ -48,42 +66,88 @@ class PassivityOutput:
 
 class PassivityController:
     def __init__(self, period: float, mode: str = 'standard', beta_max: float = 1.0,
-                 force_epsilon: float = 1e-3):
+                 force_epsilon: float = 1e-3, observer: str = 'delay',
+                 plant_lag_periods: int = 5, correction_rate: float = 2.0,
+                 channel_force_min: float = 2.0):
         if mode not in PC_MODES:
             raise ValueError(f'pc_mode must be one of {PC_MODES}, got {mode!r}')
+        if observer not in OBSERVERS:
+            raise ValueError(f'observer must be one of {OBSERVERS}, got {observer!r}')
         self.period = period
         self.mode = mode
+        self.observer = observer
         self.beta_max = beta_max
         self.force_epsilon = force_epsilon
+        self.correction_step = correction_rate * period   # ‖Δ(β∘F)‖ per cycle, m/s
+        self.channel_force_min = channel_force_min
         self.observed = 0.0
         self.dissipated = 0.0
+        self.channel = 0.0       # W_c: delay + controller + plant, from the measured twist
+        self.plant = 0.0         # W_p: the plant's share, Σ T·F·(v_m − v2)
         self.saturations = 0
+        self._in_flight: deque[float] = deque(maxlen=plant_lag_periods)
+        self._correction = np.zeros(6)   # β∘F of the last cycle
 
-    def step(self, wrench: np.ndarray, v1: np.ndarray, v1_delayed: np.ndarray) -> PassivityOutput:
+    def _channel_energy(self, wrench: np.ndarray, norm2: float) -> float:
+        """Energy the channel asks to dissipate this cycle, T·β_c·‖F‖². β_c aims at the
+        deficit −(W_c + in-flight E_d), only in contact (‖F‖ ≥ channel_force_min: white
+        sensor noise never shows in v_m, so damping it would never end), and stays
+        where the correction β_c·F moves by at most ``correction_step`` from the last
+        one, so it also ramps out smoothly when the contact ends."""
+        if norm2 <= self.force_epsilon ** 2:
+            return 0.0
+        pending = -(self.channel + sum(self._in_flight))
+        wanted = pending / (self.period * norm2) \
+            if pending > 0 and norm2 >= self.channel_force_min ** 2 else 0.0
+        # β with ‖β·F − c‖ ≤ s:  β²‖F‖² − 2β·Fᵀc + ‖c‖² − s² ≤ 0
+        c, step = self._correction, self.correction_step
+        fc = float(wrench @ c)
+        disc = fc * fc - norm2 * (float(c @ c) - step * step)
+        if disc < 0:                    # out of reach: the closest β
+            beta = fc / norm2
+        else:
+            root = math.sqrt(disc)
+            beta = min(max(wanted, (fc - root) / norm2), (fc + root) / norm2)
+        return self.period * min(max(beta, 0.0), self.beta_max) * norm2
+
+    def step(self, wrench: np.ndarray, v1: np.ndarray, v1_delayed: np.ndarray,
+             v_measured: np.ndarray | None = None) -> PassivityOutput:
+        """One cycle: observe, then damp the deficit. ``v_measured`` (the mock-up's
+        measured COM twist, same stamp) feeds the channel observer; with
+        ``observer='channel'`` the controller also removes its deficit."""
         T = self.period
         self.observed += T * float(wrench @ (v1_delayed - v1))
-        beta = 0.0
-        saturated = False
-        deficit = self.observed + self.dissipated
+        energy = -(self.observed + self.dissipated)          # delay port: −(W + E_d)
         norm2 = float(wrench @ wrench)
-        if self.mode == 'standard' and deficit < 0 and norm2 > self.force_epsilon ** 2:
-            beta = -deficit / (T * norm2)
+        if v_measured is not None:
+            self.channel += T * float(wrench @ (v_measured - v1))
+            if self.observer == 'channel':
+                energy = max(energy, self._channel_energy(wrench, norm2))
+        before = self.dissipated
+        saturated = False
+        if self.mode == 'standard' and energy > 0 and norm2 > self.force_epsilon ** 2:
+            beta = energy / (T * norm2)
             if beta > self.beta_max:
                 beta, saturated = self.beta_max, True
                 self.saturations += 1
             self.dissipated += T * beta * norm2
-        elif self.mode == 'optimal' and deficit < 0:
+            beta_vec = np.full(6, beta)
+        elif self.mode == 'optimal' and energy > 0:
             force = wrench.tolist()
-            betas, saturated = optimal_beta(force, (v1_delayed - v1).tolist(), -deficit, T,
+            betas, saturated = optimal_beta(force, (v1_delayed - v1).tolist(), energy, T,
                                             self.beta_max, self.force_epsilon)
             self.saturations += int(saturated)
             self.dissipated += T * sum(b * f * f for b, f in zip(betas, force))
             beta_vec = np.array(betas)
-            return PassivityOutput(v1_delayed + beta_vec * wrench, beta_vec, self.observed,
-                                   self.dissipated, saturated)
-        command = v1_delayed + beta * wrench
-        return PassivityOutput(command, np.full(6, beta), self.observed, self.dissipated,
-                               saturated)
+        else:
+            beta_vec = np.zeros(6)
+        correction = beta_vec * wrench
+        self._correction = correction
+        self._in_flight.append(self.dissipated - before)
+        if v_measured is not None:
+            self.plant = self.channel - self.observed - self.dissipated
+        return PassivityOutput(v1_delayed + correction, beta_vec, self.observed,
+                               self.dissipated, saturated, self.channel, self.plant)
 
 
 def optimal_beta(force: Sequence[float], error: Sequence[float], energy: float,

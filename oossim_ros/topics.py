@@ -29,6 +29,7 @@ DELAY_WRENCH = Topic('delay/wrench', 'geometry_msgs/msg/WrenchStamped')
 DELAY_INFO = Topic('delay/effective', 'geometry_msgs/msg/Vector3Stamped')
 TDPA_TWIST = Topic('tdpa/twist', 'geometry_msgs/msg/TwistStamped')
 TDPA_ENERGY = Topic('tdpa/energy', 'geometry_msgs/msg/Vector3Stamped')
+TDPA_CHANNEL = Topic('tdpa/channel_energy', 'geometry_msgs/msg/Vector3Stamped')
 TDPA_BETA = Topic('tdpa/beta', 'geometry_msgs/msg/TwistStamped')
 JOINT_STATES = Topic('robot/joint_states', 'sensor_msgs/msg/JointState')
 TCP_POSE = Topic('robot/tcp_pose', 'geometry_msgs/msg/PoseStamped')
@@ -42,7 +43,8 @@ PARAMETERS = Topic('oossim/parameters', 'std_msgs/msg/String', latched=True)
 
 # Everything the recorder stores by default.
 ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_ENERGY, SAT_DAMPING, DELAY_TWIST,
-       DELAY_INFO, DELAY_WRENCH, TDPA_TWIST, TDPA_ENERGY, TDPA_BETA, JOINT_STATES, TCP_POSE,
+       DELAY_INFO, DELAY_WRENCH, TDPA_TWIST, TDPA_ENERGY, TDPA_CHANNEL,
+       TDPA_BETA, JOINT_STATES, TCP_POSE,
        TCP_TWIST, TCP_ACCEL, CONTACT_WRENCH, ROBOT_STATUS, CLOCK, DIAGNOSTICS, PARAMETERS]
 # Published exactly once per simulation step (lockstep).
 # (delay/wrench only exists when delay_channel.measurement_path is on)

@@ -145,6 +145,53 @@ def test_delayed_contact_gains_energy_without_pc_and_not_with_it():
     assert pass_std >= -1e-12
 
 
+def lagging_contact(observer: str, delay_ms: float, lag_samples=3, tau=0.01, k_wall=2e4,
+                    duration=3.0):
+    """As ``delayed_contact`` but the plant lags: the achieved velocity v_m follows the
+    command v2 after ``lag_samples`` and a first-order lag ``tau`` (a servo), and the
+    wall sees x += T·v_m. Returns (speeds after each contact, min W + E_d, min W_c,
+    max |W_p − Σ T·F·(v_m − v2)|)."""
+    m, T_ = 100.0, 1e-3
+    sat = RigidBody(m, np.eye(3), [0, 0, 0], [1, 0, 0, 0], [0.05, 0, 0, 0, 0, 0])
+    line = DelayLine(delay_samples(delay_ms * 1e-3, T_))
+    lag = DelayLine(lag_samples)
+    pc = PassivityController(T_, 'standard', beta_max=10.0, observer=observer)
+    x, wall, a = 0.0, 0.01, T_ / (tau + T_)
+    v_m = np.array([0.05, 0, 0, 0, 0, 0])
+    for _ in range(lag_samples):
+        lag.push(v_m)
+    in_contact, speeds, min_pass, min_channel, plant_err, plant_sum = False, [], 0.0, 0.0, 0.0, 0.0
+    for _ in range(int(duration / T_)):
+        f = np.zeros(6)
+        f[0] = -k_wall * (x - wall) if x > wall else 0.0
+        if in_contact and f[0] == 0.0:
+            speeds.append(abs(sat.velocity[0]))
+        in_contact = f[0] != 0.0
+        sat.step_euler(f, T_)
+        v1 = sat.twist_world()
+        out = pc.step(f, v1, line.push(v1), v_m.copy())
+        plant_sum += T_ * float(f @ (v_m - out.command))
+        plant_err = max(plant_err, abs(out.plant - plant_sum))
+        min_pass, min_channel = min(min_pass, out.passivity), min(min_channel, out.channel)
+        v_m = v_m + a * (lag.push(out.command) - v_m)
+        x += T_ * v_m[0]
+    return speeds, min_pass, min_channel, plant_err
+
+
+@pytest.mark.parametrize('delay_ms', [0.0, 20.0])
+def test_channel_observer_covers_the_plant_lag(delay_ms):
+    """The commanded-twist observer cannot see a lagging robot: the bounce gains energy
+    even with no delay. The channel observer (measured twist) removes it, and the delay
+    port stays passive at every sample with either."""
+    sp_delay, pass_delay, ch_delay, _ = lagging_contact('delay', delay_ms)
+    sp_chan, pass_chan, ch_chan, plant_err = lagging_contact('channel', delay_ms)
+    assert sp_delay and sp_delay[0] > 0.05 * 1.01, sp_delay      # the lag creates energy
+    assert ch_delay < 0                                           # ... and W_c shows it
+    assert sp_chan and all(s <= 0.05 for s in sp_chan), sp_chan
+    assert pass_delay >= -1e-12 and pass_chan >= -1e-12
+    assert plant_err < 1e-12
+
+
 def test_ft_compensation_removes_static_payload():
     m, r = 100.0, np.array([0.0, 0.0, -0.3])
     g = np.array([0, 0, -9.81])

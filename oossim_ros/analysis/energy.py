@@ -10,7 +10,9 @@ v2(k) = ``/tdpa/twist``, both [v; ω] in world axes.
 * port energy, satellite side Σ T·F(k)ᵀv1(k), robot side Σ T·F(k)ᵀv2(k); their
   difference is what the delay two-port absorbed (= W + E_d of the TDPA);
 * integrator: E_obs, dissipated = ``/satellite/energy`` y, z;
-* TDPA: W, E_d, W + E_d = ``/tdpa/energy``; passivity proof = min_t (W + E_d).
+* TDPA: W, E_d, W + E_d = ``/tdpa/energy``; passivity proof = min_t (W + E_d);
+  channel (delay + controller + robot, measured twist) W_c, robot share W_p =
+  ``/tdpa/channel_energy`` x, y; min_t W_c.
 Pure (no ROS imports); figures carry their unit in the key (``_J``, ``_s``).
 """
 
@@ -262,6 +264,17 @@ def _tdpa(bag: Any, params: dict, out: dict, ser: dict) -> None:
     ser['energy.W_plus_E_d'] = (t, e[:, 2])
 
 
+def _channel(bag: Any, params: dict, out: dict, ser: dict) -> None:
+    s, e = series(bag, '/tdpa/channel_energy')
+    t = seconds(s)
+    lo, when = series_min(t, e[:, 0])
+    out['channel'] = {'observer': str(params['tdpa'].get('observer', 'delay')),
+                      'W_c_end_J': float(e[-1, 0]), 'W_p_end_J': float(e[-1, 1]),
+                      'min_W_c_J': lo, 'min_W_c_time_s': when}
+    ser['energy.W_c'] = (t, e[:, 0])
+    ser['energy.W_p'] = (t, e[:, 1])
+
+
 def analyze_energy(bag: Any, params: dict[str, dict[str, Any]]
                    ) -> tuple[dict[str, Any], dict[str, tuple], dict[str, str], list[str]]:
     """(figures, time series for plots, {part: why skipped}, notes) of the energy section."""
@@ -272,7 +285,8 @@ def analyze_energy(bag: Any, params: dict[str, dict[str, Any]]
     parts = (('kinetic', lambda: _kinetic(bag, params, out, ser, notes)),
              ('port', lambda: _ports(bag, params, out, ser)),
              ('integrator', lambda: _integrator(bag, params, out, ser)),
-             ('tdpa', lambda: _tdpa(bag, params, out, ser)))
+             ('tdpa', lambda: _tdpa(bag, params, out, ser)),
+             ('channel', lambda: _channel(bag, params, out, ser)))
     for name, fn in parts:
         try:
             fn()

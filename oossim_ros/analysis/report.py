@@ -49,7 +49,8 @@ def _run_section(bag: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any]:
         'duration_parameter_s': float(plant['duration']), 'timing': plant['timing'],
         'delay_ms': float(dc['delay_ms']), 'measurement_path': bool(dc['measurement_path']),
         'measurement_delay_ms': float(dc['measurement_delay_ms']),
-        'pc_mode': params['tdpa']['pc_mode'],
+        'pc_mode': params['tdpa']['pc_mode'], 'observer': params['tdpa'].get('observer', ''),
+        'plant': plant.get('plant', ''), 'plant_backend': plant.get('plant_backend', ''),
         'integrator': params['satellite_dynamics']['integrator'],
         'push_profile': plant.get('push_profile', 'constant')}
     clock = resolve(bag, '/clock')
@@ -265,7 +266,7 @@ COMPARE_COLUMNS = (
     ('delay ms', 'run.delay_ms'), ('pc', 'run.pc_mode'), ('integrator', 'run.integrator'),
     ('timing', 'run.timing'), ('contacts', 'contacts.count'),
     ('KE ratio', 'contacts.first_energy_ratio'), ('peak N', 'contacts.peak_force_N'),
-    ('min W+E_d J', 'energy.tdpa.passivity_proof_J'),
+    ('min W+E_d J', 'energy.tdpa.passivity_proof_J'), ('min W_c J', 'energy.channel.min_W_c_J'),
     ('min E_obs J', 'energy.integrator.min_E_obs_J'), ('H end J', 'energy.kinetic.H_end_J'),
     ('rms |v2-v1| m/s', 'fidelity.command.v2_minus_v1_rms_m_s'),
     ('rms |vC-v1| m/s', 'fidelity.achieved.measured_minus_v1_rms_m_s'),

@@ -19,6 +19,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from .. import rotation, topics
+from ..twist_transport import com_to_sensor
 from ..arm_plant import ArmPlant
 from ..carrier_plant import CarrierPlant
 from ..push_schedule import PushSchedule
@@ -32,15 +33,9 @@ PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup
 CARRIER_KEYS = ('servo_kp_lin', 'servo_kd_lin', 'servo_kp_rot', 'servo_kd_rot')
 # Subscribers each loop topic has in the graph, besides the recorder: start-up waits
 # until all of them are discovered, so no node misses the first steps.
-LOOP_CONSUMERS = {topics.FT_RAW: 1, topics.TCP_POSE: 1, topics.TCP_TWIST: 1, topics.TCP_ACCEL: 1,
-                  topics.FT_WRENCH: 2, topics.SAT_TWIST: 2, topics.DELAY_TWIST: 1,
-                  topics.TDPA_TWIST: 1}
-
-
-def com_to_point_twist(twist_com: np.ndarray, com_offset_world: np.ndarray) -> np.ndarray:
-    """Twist of the point S = C − r (r = COM offset from S, world): v_S = v_C − ω × r."""
-    v, w = twist_com[:3], twist_com[3:]
-    return np.concatenate((v - np.cross(w, com_offset_world), w))
+LOOP_CONSUMERS = {topics.FT_RAW: 1, topics.TCP_POSE: 2, topics.TCP_TWIST: 2,
+                  topics.TCP_ACCEL: 1, topics.FT_WRENCH: 2, topics.SAT_TWIST: 2,
+                  topics.DELAY_TWIST: 1, topics.TDPA_TWIST: 1}
 
 
 class RobotPlantNode(OossimNode):
@@ -169,8 +164,7 @@ class RobotPlantNode(OossimNode):
     def _point_twist(self, twist_com: np.ndarray) -> np.ndarray:
         """COM twist of the mock-up -> twist of the sensor origin the plant servoes."""
         _, quat = self.plant.tcp_pose()
-        return com_to_point_twist(twist_com,
-                                  rotation.to_matrix(quat) @ np.asarray(self.p['mockup_com']))
+        return com_to_sensor(twist_com, rotation.to_matrix(quat) @ np.asarray(self.p['mockup_com']))
 
     # --- protective stop ------------------------------------------------------------
     def _publish_status(self):

@@ -1,5 +1,6 @@
-# The contact scenario on the KR-120-class arm (plant: arm; world origin at the robot base).
-
+# `contact` rendered by the carrier (plant: carrier), a near-ideal position-servoed 6-DoF
+# mechanism instead of the arm: the mock-up drifts at 0.05 m/s along +x into the wall
+# 15 mm ahead and bounces off.
 /**:
   ros__parameters:
     control_period: 0.001
@@ -21,6 +22,7 @@ delay_channel:
     delay_ms: 0.0
 tdpa:
   ros__parameters:
+    mockup_com: [0.0, 0.0, -0.3]
     pc_mode: standard
 robot_plant:
   ros__parameters:
@@ -31,8 +33,7 @@ robot_plant:
     mockup_inertia: [6.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 6.0]
     mockup_com: [0.0, 0.0, -0.3]
     initial_position: [1.35, 0.0, 1.5]
-    plant: arm
-    plant_backend: mujoco
+    plant: carrier
     contact_enabled: true
     contact_position: 1.665
     contact_stiffness: 20000.0
