@@ -225,7 +225,7 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'before the protective stop', 0.01, 600, 's'),
         _d('max_speed', 0.5, 'safety limit: commanded mock-up speed', 0.0, 100, 'm/s'),
         _d('max_angular_speed', 1.0, 'safety limit: commanded angular speed', 0.0, 100, 'rad/s'),
-        _d('max_acceleration', 50.0, 'safety limit: commanded acceleration', 0.0, 1e4, 'm/s^2'),
+        _d('max_acceleration', 5.0, 'safety limit: commanded acceleration', 0.0, 1e4, 'm/s^2'),
         _d('max_angular_acceleration', 10.0, 'safety limit: commanded angular acceleration',
            0.0, 1e4, 'rad/s^2'),
         _d('max_contact_force', 2000.0, 'safety limit: contact force on the mock-up', 0.0, 1e6,

@@ -24,20 +24,22 @@ element behind the controller. With the mock-up's measured COM twist v_m(k),
     W_c(k) = Σ T·F(k)ᵀ(v_m(k) − v1(k))
 is the energy the whole channel (delay + controller + plant) has absorbed; it already
 contains what the controller's damping achieved, so it is not credited with E_d. With
-``observer='channel'`` the controller dissipates D = max(−(W + E_d), D_c) each cycle:
-the delay port stays passive at every sample as before. The channel's damping shows in
-v_m only after the plant's lag, so D_c = −(W_c + E_d of the last ``plant_lag_periods``
-cycles, still in flight); D_c acts only in contact (‖F‖ ≥ ``channel_force_min``: white
-sensor noise never shows in v_m, so damping it would never end), and its correction β∘F
-moves by at most ``correction_rate``·T per cycle, up and down (a robot cannot follow
-velocity steps): unmet D_c stays pending, a ramp-out may dissipate a little more. W_c dips by about the energy of the lag, then
-recovers. W_p = W_c − (W + E_d) = Σ T·F·(v_m − v2) is the plant's share.
+``observer='channel'`` the command gets a channel correction c_c on top:
+    v2 = v1d + c_c + β∘F,   E_d += T·Fᵀ(c_c + β∘F),
+c_c tracking the damper β_c·F that would remove the deficit −(W_c + E_d of the last
+``plant_lag_periods`` cycles: the damping shows in v_m only after the plant's lag, so
+that much is still in flight), moving by at most ``correction_rate``·T per cycle (a
+robot cannot follow velocity steps; it also ramps out, rather than jumps, when the
+contact ends), and damping only in contact (‖F‖ ≥ ``channel_force_min``: white sensor
+noise never shows in v_m, so damping it would never end). β then restores the delay
+port, W + E_d ≥ 0, at every sample as before; unmet channel deficit stays pending (W_c
+dips by about the energy of the lag, then recovers).
+W_p = W_c − (W + E_d) = Σ T·F·(v_m − v2) is the plant's share.
 DESIGN.md writes v2 = v1d − β·Fc with Fc the wrench the mock-up exerts; here F = −Fc.
 """
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -57,6 +59,7 @@ class PassivityOutput:
     saturated: bool          # β hit β_max: part of the active energy left pending
     channel: float = 0.0     # W_c(k) (0 without a measured twist)
     plant: float = 0.0       # W_p(k) = W_c − (W + E_d)
+    channel_correction: np.ndarray | None = None   # c_c(k), part of v2 − v1d (6)
 
     @property
     def passivity(self) -> float:
@@ -86,44 +89,39 @@ class PassivityController:
         self.plant = 0.0         # W_p: the plant's share, Σ T·F·(v_m − v2)
         self.saturations = 0
         self._in_flight: deque[float] = deque(maxlen=plant_lag_periods)
-        self._correction = np.zeros(6)   # β∘F of the last cycle
+        self._channel = np.zeros(6)      # c_c: the channel's correction of v2
 
-    def _channel_energy(self, wrench: np.ndarray, norm2: float) -> float:
-        """Energy the channel asks to dissipate this cycle, T·β_c·‖F‖². β_c aims at the
-        deficit −(W_c + in-flight E_d), only in contact (‖F‖ ≥ channel_force_min: white
-        sensor noise never shows in v_m, so damping it would never end), and stays
-        where the correction β_c·F moves by at most ``correction_step`` from the last
-        one, so it also ramps out smoothly when the contact ends."""
-        if norm2 <= self.force_epsilon ** 2:
-            return 0.0
+    def _channel_correction(self, wrench: np.ndarray, norm2: float) -> np.ndarray:
+        """c_c(k): moves by at most ``correction_step`` towards the damper β_c·F that
+        would remove the channel deficit −(W_c + in-flight dissipation) this cycle, in
+        contact only (‖F‖ ≥ channel_force_min: white sensor noise never shows in v_m, so
+        damping it would never end); towards 0 otherwise."""
+        target = np.zeros(6)
         pending = -(self.channel + sum(self._in_flight))
-        wanted = pending / (self.period * norm2) \
-            if pending > 0 and norm2 >= self.channel_force_min ** 2 else 0.0
-        # β with ‖β·F − c‖ ≤ s:  β²‖F‖² − 2β·Fᵀc + ‖c‖² − s² ≤ 0
-        c, step = self._correction, self.correction_step
-        fc = float(wrench @ c)
-        disc = fc * fc - norm2 * (float(c @ c) - step * step)
-        if disc < 0:                    # out of reach: the closest β
-            beta = fc / norm2
-        else:
-            root = math.sqrt(disc)
-            beta = min(max(wanted, (fc - root) / norm2), (fc + root) / norm2)
-        return self.period * min(max(beta, 0.0), self.beta_max) * norm2
+        if pending > 0 and norm2 >= max(self.channel_force_min, self.force_epsilon) ** 2:
+            target = min(pending / (self.period * norm2), self.beta_max) * wrench
+        move = target - self._channel
+        size = float(np.linalg.norm(move))
+        if size > self.correction_step:
+            move *= self.correction_step / size
+        return self._channel + move
 
     def step(self, wrench: np.ndarray, v1: np.ndarray, v1_delayed: np.ndarray,
              v_measured: np.ndarray | None = None) -> PassivityOutput:
-        """One cycle: observe, then damp the deficit. ``v_measured`` (the mock-up's
-        measured COM twist, same stamp) feeds the channel observer; with
-        ``observer='channel'`` the controller also removes its deficit."""
+        """One cycle: observe, then damp. ``v_measured`` (the mock-up's measured COM
+        twist, same stamp) feeds the channel observer; with ``observer='channel'`` its
+        correction c_c is added to the command, and the delay-port damper restores
+        W + E_d ≥ 0 on top of it."""
         T = self.period
         self.observed += T * float(wrench @ (v1_delayed - v1))
-        energy = -(self.observed + self.dissipated)          # delay port: −(W + E_d)
         norm2 = float(wrench @ wrench)
         if v_measured is not None:
             self.channel += T * float(wrench @ (v_measured - v1))
-            if self.observer == 'channel':
-                energy = max(energy, self._channel_energy(wrench, norm2))
+            if self.observer == 'channel' and self.mode != 'off':
+                self._channel = self._channel_correction(wrench, norm2)
         before = self.dissipated
+        self.dissipated += T * float(wrench @ self._channel)
+        energy = -(self.observed + self.dissipated)          # delay port: −(W + E_d)
         saturated = False
         if self.mode == 'standard' and energy > 0 and norm2 > self.force_epsilon ** 2:
             beta = energy / (T * norm2)
@@ -134,20 +132,20 @@ class PassivityController:
             beta_vec = np.full(6, beta)
         elif self.mode == 'optimal' and energy > 0:
             force = wrench.tolist()
-            betas, saturated = optimal_beta(force, (v1_delayed - v1).tolist(), energy, T,
-                                            self.beta_max, self.force_epsilon)
+            error = (v1_delayed + self._channel - v1).tolist()
+            betas, saturated = optimal_beta(force, error, energy, T, self.beta_max,
+                                            self.force_epsilon)
             self.saturations += int(saturated)
             self.dissipated += T * sum(b * f * f for b, f in zip(betas, force))
             beta_vec = np.array(betas)
         else:
             beta_vec = np.zeros(6)
-        correction = beta_vec * wrench
-        self._correction = correction
         self._in_flight.append(self.dissipated - before)
         if v_measured is not None:
             self.plant = self.channel - self.observed - self.dissipated
-        return PassivityOutput(v1_delayed + correction, beta_vec, self.observed,
-                               self.dissipated, saturated, self.channel, self.plant)
+        return PassivityOutput(v1_delayed + beta_vec * wrench + self._channel, beta_vec,
+                               self.observed, self.dissipated, saturated, self.channel,
+                               self.plant, self._channel.copy())
 
 
 def optimal_beta(force: Sequence[float], error: Sequence[float], energy: float,

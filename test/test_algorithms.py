@@ -192,6 +192,34 @@ def test_channel_observer_covers_the_plant_lag(delay_ms):
     assert plant_err < 1e-12
 
 
+def test_channel_correction_is_rate_limited_and_ignores_sensor_noise():
+    """A steady channel deficit (the robot lags behind v1 against a 10 N contact): the
+    correction ramps up by at most correction_rate·T per cycle; once only sensor noise is
+    left (‖F‖ < channel_force_min, directions at random) it ramps out at the same rate
+    and stays 0: noise is never damped."""
+    rate = 2.0
+    pc = PassivityController(T, 'standard', beta_max=10.0, observer='channel',
+                             plant_lag_periods=3, correction_rate=rate, channel_force_min=2.0)
+    v1 = np.array([0.1, 0, 0, 0, 0, 0])
+    rng = np.random.default_rng(0)
+    prev, steps, peak = np.zeros(6), [], 0.0
+    for k in range(700):
+        if k < 200:
+            f, v_m = np.array([10.0, 0, 0, 0, 0, 0]), v1 - [0.01, 0, 0, 0, 0, 0]
+        else:
+            f, v_m = np.concatenate((rng.normal(0, 0.2, 3), np.zeros(3))), v1.copy()
+        out = pc.step(f, v1, v1, v_m)
+        c = out.command - v1
+        steps.append(np.linalg.norm(c - prev))
+        peak = max(peak, np.linalg.norm(c))
+        prev = c
+        assert out.passivity >= -1e-15               # the delay port (no delay) stays passive
+    assert max(steps) <= rate * T * (1 + 1e-9)
+    assert peak == pytest.approx(200 * rate * T)     # it did damp the deficit, at the rate
+    assert pc.channel < 0                            # ... which stays pending: v_m never moved
+    assert np.all(prev == 0.0) and all(s == 0.0 for s in steps[-250:])   # ramped out
+
+
 def test_ft_compensation_removes_static_payload():
     m, r = 100.0, np.array([0.0, 0.0, -0.3])
     g = np.array([0, 0, -9.81])

@@ -115,13 +115,17 @@ def test_print_schedule_is_the_config_block(capsys):
 # --- through the graph ------------------------------------------------------------------------
 SHORT = ('[0.2, 0.005, 40, 0, 0, 0, 0, 0, 0.35, 0.051, 40, 0, 0, 0, 0, 0]', '0.5')
 ENDS = sdr_schedule(durations=(0.005, 0.051))     # the 5 and 51 ms pulses, every axis
+CARRIER = ['--set', 'robot_plant.plant=carrier']   # the near-ideal plant: known answers
 RUNS = {
-    'zero': ['--scenario', 'sdr'],
-    'delay_off': ['--scenario', 'sdr', '--delay-ms', '20', '--pc', 'off',
+    'zero': ['--scenario', 'sdr', *CARRIER],
+    # the default plant, the KR-120-class arm: its servo lag deforms the short pulses
+    'arm': ['--scenario', 'sdr', '--set', f'robot_plant.push_schedule={ENDS}',
+            '--set', f'robot_plant.duration={schedule_duration(ENDS)}'],
+    'delay_off': ['--scenario', 'sdr', *CARRIER, '--delay-ms', '20', '--pc', 'off',
                   '--set', f'robot_plant.push_schedule={ENDS}',
                   '--set', f'robot_plant.duration={schedule_duration(ENDS)}'],
     # standard TDPA, short: one 5 ms and one 51 ms force pulse along x
-    'delay_std': ['--scenario', 'sdr', '--delay-ms', '20',
+    'delay_std': ['--scenario', 'sdr', *CARRIER, '--delay-ms', '20',
                   '--set', f'robot_plant.push_schedule={SHORT[0]}',
                   '--set', f'robot_plant.duration={SHORT[1]}'],
 }
@@ -129,7 +133,7 @@ RUNS = {
 
 @pytest.fixture(scope='module')
 def bags(tmp_path_factory):
-    """The three runs in parallel (own ROS domain each); {name: BagData}."""
+    """The runs in parallel (own ROS domain each); {name: BagData}."""
     base = tmp_path_factory.mktemp('sdr')
     # bring the venv up to date once, so that the parallel runs do not all reinstall
     subprocess.run(['bash', '-c', f'. {ROOT}/scripts/venv.sh'], check=True)
@@ -165,8 +169,18 @@ def test_zero_delay_satellite_renders_the_ideal_impulse(results):
                                                    p.sdr_satellite)
 
 
+def test_arm_deforms_the_short_pulses(results):
+    """The arm (servo lag ~10 ms) has not followed a 5 ms force pulse when it ends
+    (measured SDR 1.8-2.3) while the satellite renders it exactly."""
+    res = results['arm']
+    for p in by_duration(res, 0.005, 'force'):
+        assert p.sdr_robot > 1.5, (p.axis, p.sdr_robot)
+    for p in res.pulses:
+        assert abs(p.sdr_satellite - 1.0) < 1e-3
+
+
 def test_zero_delay_robot_follows_the_long_pulses(results):
-    """51 ms: the robot renders one step late; that latency alone costs
+    """Carrier plant. 51 ms: the robot renders one step late; that latency alone costs
     (1 − cos(πT/ε))/2 ≈ 1e-3 of Δv at the robot sample (the pulse's last step); 1 % leaves
     room for the servo's own lag. The short pulses show the latency (10 % at 5 ms)."""
     res = results['zero']
