@@ -1,6 +1,6 @@
 # `contact` rendered by the carrier (plant: carrier), a near-ideal position-servoed 6-DoF
 # mechanism instead of the arm: the mock-up drifts at 0.05 m/s along +x into the wall
-# 15 mm ahead and bounces off.
+# 15 mm ahead and bounces off. Its lag is one step: the plain delay-port TDPA suffices.
 /**:
   ros__parameters:
     control_period: 0.001
@@ -24,6 +24,7 @@ tdpa:
   ros__parameters:
     mockup_com: [0.0, 0.0, -0.3]
     pc_mode: standard
+    observer: delay
 robot_plant:
   ros__parameters:
     timing: lockstep

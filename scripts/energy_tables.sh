@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Print the README's energy tables from real runs of the graph.
 #   scripts/energy_tables.sh [--out-dir DIR] [--delays 0,5,10,20,50] [--modes off,standard,optimal]
-#                            [--periods-ms 1,4,10] [--duration S]   (an empty list skips a table)
+#                            [--periods-ms 1,4,10] [--duration S] [--set node.param=value ...]
+#   (an empty list skips a table)
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 . "$here/venv.sh" || exit 1
 args=("$@")

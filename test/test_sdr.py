@@ -115,7 +115,8 @@ def test_print_schedule_is_the_config_block(capsys):
 # --- through the graph ------------------------------------------------------------------------
 SHORT = ('[0.2, 0.005, 40, 0, 0, 0, 0, 0, 0.35, 0.051, 40, 0, 0, 0, 0, 0]', '0.5')
 ENDS = sdr_schedule(durations=(0.005, 0.051))     # the 5 and 51 ms pulses, every axis
-CARRIER = ['--set', 'robot_plant.plant=carrier']   # the near-ideal plant: known answers
+# the near-ideal plant (its lag is one step: the plain delay-port TDPA): known answers
+CARRIER = ['--set', 'robot_plant.plant=carrier', '--set', 'tdpa.observer=delay']
 RUNS = {
     'zero': ['--scenario', 'sdr', *CARRIER],
     # the default plant, the KR-120-class arm: its servo lag deforms the short pulses

@@ -21,6 +21,7 @@ class RunMetrics:
     min_passivity_time: float
     rms_command_error: float             # RMS ‖v2 − v1‖
     kinetic_energy: np.ndarray
+    min_channel: float                   # min over time of W_c (delay + controller + robot)
 
 
 def contact_intervals(force: np.ndarray) -> list[tuple[int, int]]:
@@ -38,9 +39,9 @@ def contact_intervals(force: np.ndarray) -> list[tuple[int, int]]:
 
 def run_metrics(bag: Path, period: float) -> RunMetrics:
     """Series joined by stamp (a lockstep re-send counts once)."""
-    _, (contact, energy, tdpa, v1, v2) = join(
+    _, (contact, energy, tdpa, v1, v2, channel) = join(
         read_bag(bag), '/robot/contact_wrench', '/satellite/energy', '/tdpa/energy',
-        '/satellite/twist', '/tdpa/twist')
+        '/satellite/twist', '/tdpa/twist', '/tdpa/channel_energy')
     n = len(energy)
     ke = energy[:, 0]
     contacts = contact_intervals(contact)
@@ -49,4 +50,4 @@ def run_metrics(bag: Path, period: float) -> RunMetrics:
     k = int(np.argmin(passivity))
     err = np.linalg.norm(v2 - v1, axis=1)
     return RunMetrics(contacts, ratios, float(passivity[k]), k * period,
-                      float(np.sqrt(np.mean(err ** 2))), ke)
+                      float(np.sqrt(np.mean(err ** 2))), ke, float(channel[:, 0].min()))

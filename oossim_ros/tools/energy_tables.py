@@ -23,22 +23,24 @@ def run_graph(out: Path, *args: str) -> Path:
     return out
 
 
-def delay_table(out_dir: Path, delays: list[float], modes: list[str], duration: float) -> str:
+def delay_table(out_dir: Path, delays: list[float], modes: list[str], duration: float,
+                extra: list[str]) -> str:
     lines = ['| delay (ms) | pc mode | energy ratio across the contact | min(W + E_d) (J) '
-             '| RMS ‖v2 − v1‖ (m/s) |', '|---|---|---|---|---|']
+             '| min W_c (J) | RMS ‖v2 − v1‖ (m/s) |', '|---|---|---|---|---|---|']
     for d in delays:
         for mode in modes:
             bag = run_graph(out_dir / f'delay{d:g}-{mode}', '--delay-ms', f'{d:g}', '--pc', mode,
-                            '--duration', f'{duration:g}')
+                            '--duration', f'{duration:g}', *extra)
             m = run_metrics(bag, 1e-3)
             ratio = ', '.join(f'{r:.3f}' for r in m.energy_ratios) or 'no contact'
             lines.append(f'| {d:g} | {mode} | {ratio} | {m.min_passivity:.3g} '
-                         f'| {m.rms_command_error:.2e} |')
+                         f'| {m.min_channel:.3g} | {m.rms_command_error:.2e} |')
             print(lines[-1], file=sys.stderr, flush=True)
     return '\n'.join(lines)
 
 
-def period_table(out_dir: Path, periods_ms: list[float], duration: float) -> str:
+def period_table(out_dir: Path, periods_ms: list[float], duration: float,
+                 extra: list[str]) -> str:
     """Energy ratio per contact through the graph (contact scenario, no delay) and with an
     ideal plant (two spring walls, 2·10⁴ N/m), and the tumbler's energy drift."""
     lines = ['| T (ms) | integrator | graph: energy ratio across the contact '
@@ -48,7 +50,7 @@ def period_table(out_dir: Path, periods_ms: list[float], duration: float) -> str
         T = t_ms * 1e-3
         for integ in ('euler', 'passive'):
             bag = run_graph(out_dir / f'T{t_ms:g}-{integ}', '--rate', f'{1 / T:g}',
-                            '--integrator', integ, '--duration', f'{duration:g}')
+                            '--integrator', integ, '--duration', f'{duration:g}', *extra)
             m = run_metrics(bag, T)
             graph = ', '.join(f'{r:.3f}' for r in m.energy_ratios) or 'no contact'
             ratios, _, _ = contact_run(integ, T, 2e4)
@@ -67,15 +69,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--modes', default='off,standard,optimal')
     ap.add_argument('--periods-ms', default='1,4,10')
     ap.add_argument('--duration', type=float, default=1.2)
+    ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                    help='passed to every run (e.g. robot_plant.plant=carrier)')
     a = ap.parse_args(argv)
     out = Path(a.out_dir)
     out.mkdir(parents=True)
+    extra = [x for item in a.set for x in ('--set', item)]
     if a.delays:
         print(delay_table(out, [float(x) for x in a.delays.split(',')], a.modes.split(','),
-                          a.duration))
+                          a.duration, extra))
         print()
     if a.periods_ms:
-        print(period_table(out, [float(x) for x in a.periods_ms.split(',')], a.duration))
+        print(period_table(out, [float(x) for x in a.periods_ms.split(',')], a.duration,
+                           extra))
     return 0
 
 
