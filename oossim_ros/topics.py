@@ -49,3 +49,7 @@ ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_ENERGY, SAT_DAMPING, DELAY_TW
 # Published exactly once per simulation step (lockstep).
 # (delay/wrench only exists when delay_channel.measurement_path is on)
 PER_STEP = [t for t in ALL if t not in (DIAGNOSTICS, PARAMETERS, DELAY_WRENCH, ROBOT_STATUS)]
+# Subscribers each loop topic has in the graph, besides the recorder: the plant waits
+# until all of them are discovered before step 0, so no node misses the first steps.
+LOOP_CONSUMERS = {FT_RAW: 1, TCP_POSE: 2, TCP_TWIST: 2, TCP_ACCEL: 1, FT_WRENCH: 2,
+                  SAT_TWIST: 2, DELAY_TWIST: 1, TDPA_TWIST: 1}

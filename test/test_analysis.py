@@ -190,10 +190,10 @@ def test_delay_without_controller_is_active_with_it_passive(sims):
     off, std = sims.result('delay_off'), sims.result('delay_standard')
     e_off = off['contacts']['events'][0]['energy_ratio']
     e_std = std['contacts']['events'][0]['energy_ratio']
-    assert e_off > 1.0, e_off                                   # measured 2.16
-    assert off['energy']['tdpa']['passivity_proof_J'] < 0.0    # measured −0.163 J
+    assert e_off > 1.0, e_off                                   # measured 2.60
+    assert off['energy']['tdpa']['passivity_proof_J'] < 0.0    # measured −0.182 J
     assert not off['energy']['tdpa']['passive']
-    assert e_std <= 1.0, e_std                                  # measured 0.896
+    assert e_std <= 1.0, e_std                                  # measured 0.860
     # W + E_d ≥ 0 up to floating-point rounding of the running sums (README: ~1e-21 J)
     assert std['energy']['tdpa']['passivity_proof_J'] >= -1e-12
     # the two-port energy equals W + E_d: Σ T·Fᵀ(v2 − v1)

@@ -44,6 +44,27 @@ def test_optimal_commands_closer_to_the_undelayed_twist(delayed_runs):
     assert delayed_runs['optimal'].rms_command_error < delayed_runs['standard'].rms_command_error
 
 
+def test_channel_observer_removes_the_arm_lag_energy(tmp_path):
+    """No delay, the arm: the plain delay-port TDPA sees nothing (W ≡ 0) while the arm's
+    servo lag makes the bounce gain energy (W_c < 0); the channel observer (default)
+    keeps it below 1 (measured 1.065 vs 0.864)."""
+    metrics = {}
+    for observer in ('delay', 'channel'):
+        bag = tmp_path / observer
+        r = subprocess.run(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '0.8',
+                            '--set', f'tdpa.observer={observer}', '--out', str(bag)],
+                           capture_output=True, text=True, timeout=300,
+                           env=dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())))
+        assert r.returncode == 0, r.stderr
+        metrics[observer] = run_metrics(bag, 1e-3)
+    plain, channel = metrics['delay'], metrics['channel']
+    assert plain.energy_ratios[0] > 1.02 and plain.min_channel < -0.01
+    assert plain.min_passivity == 0.0
+    assert channel.energy_ratios and all(r <= 1.0 for r in channel.energy_ratios)
+    assert channel.min_passivity >= -1e-9
+    assert channel.min_channel > 0.2 * plain.min_channel     # the dip is a few % of it
+
+
 def test_delay_models_through_the_graph(tmp_path):
     """Jitter, loss and a measurement-path delay: effective delays within their bounds,
     losses counted, the loop still runs every step."""

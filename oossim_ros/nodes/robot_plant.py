@@ -31,11 +31,6 @@ PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup
               'contact_enabled', 'contact_position', 'contact_stiffness', 'contact_damping',
               'initial_position', 'initial_orientation')
 CARRIER_KEYS = ('servo_kp_lin', 'servo_kd_lin', 'servo_kp_rot', 'servo_kd_rot')
-# Subscribers each loop topic has in the graph, besides the recorder: start-up waits
-# until all of them are discovered, so no node misses the first steps.
-LOOP_CONSUMERS = {topics.FT_RAW: 1, topics.TCP_POSE: 2, topics.TCP_TWIST: 2,
-                  topics.TCP_ACCEL: 1, topics.FT_WRENCH: 2, topics.SAT_TWIST: 2,
-                  topics.DELAY_TWIST: 1, topics.TDPA_TWIST: 1}
 
 
 class RobotPlantNode(OossimNode):
@@ -97,7 +92,7 @@ class RobotPlantNode(OossimNode):
             return True
         # (the recorder may record only some topics: its presence is checked by name)
         return all(self.count_publishers(t.name) > 0 and self.count_subscribers(t.name) >= n
-                   for t, n in LOOP_CONSUMERS.items())
+                   for t, n in topics.LOOP_CONSUMERS.items())
 
     def _on_startup_tick(self):
         now = time.monotonic()

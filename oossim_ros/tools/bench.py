@@ -7,12 +7,16 @@ plant's wall-clock figures from each bag, measures the no-ROS ceiling, prints a 
 from __future__ import annotations
 
 import argparse
+import os
+import random
 import re
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
+from .. import topics
+from .hop_floor import CHAIN_HOPS, measure as hop_floor
 from .loop_ceiling import ceiling_steps_per_second
 from .summary import summarize
 
@@ -61,6 +65,16 @@ def main(argv: list[str] | None = None) -> int:
         co, _ = run(t / 'co', '--composed', '--duration', f'{a.duration:g}')
         ceiling = ceiling_steps_per_second()
         sep, comp = timing(ls)['steps_per_wall_second'], timing(co)['steps_per_wall_second']
+        os.environ['ROS_DOMAIN_ID'] = str(random.randint(100, 199))   # private, like run_sim
+        two, one = hop_floor(2000), hop_floor(2000, in_process=True)
+        published = len(topics.PER_STEP)
+        delivered = published + sum(topics.LOOP_CONSUMERS.values())   # recorder + loop
+        pure_s = 1.0 / ceiling
+        # rigorous upper bounds from the floor: each message costs at least one hop in
+        # one process; in separate processes a step waits at least for CHAIN_HOPS hops
+        bound_comp = 1.0 / (pure_s + published * one['hop_p50_us'] * 1e-6)
+        bound_sep = 1.0 / (pure_s + CHAIN_HOPS * two['hop_p50_us'] * 1e-6)
+        ros_us = (1.0 / comp - pure_s) * 1e6
         rows += [
             ('lockstep, 6 processes: simulated steps per wall second', f'{sep:.0f}',
              '>= 1000', sep >= 1000),
@@ -68,7 +82,18 @@ def main(argv: list[str] | None = None) -> int:
              comp >= 3000),
             ('ceiling: pure modules in one loop, no ROS', f'{ceiling:.0f}', '-', None),
             ('ratio to the ceiling: 6 processes / composed',
-             f'{sep / ceiling:.2f} / {comp / ceiling:.2f}', '-', None)]
+             f'{sep / ceiling:.2f} / {comp / ceiling:.2f}', '-', None),
+            ('transport floor (hop_floor): one message hop, p50 / p99: two processes; '
+             'one process',
+             f"{two['hop_p50_us']:.0f} / {two['hop_p99_us']:.0f} µs; "
+             f"{one['hop_p50_us']:.0f} / {one['hop_p99_us']:.0f} µs", '-', None),
+            ('messages per step: published / delivered (recorder + loop)',
+             f'{published} / {delivered}', '-', None),
+            ('composed: ROS time per step (1/composed − 1/ceiling), per delivery',
+             f'{ros_us:.0f} µs, {ros_us / delivered:.0f} µs', '-', None),
+            ('upper bound from the floor: 6 processes (pure step + '
+             f'{CHAIN_HOPS} hops) / composed (pure step + one hop per message)',
+             f'{bound_sep:.0f} / {bound_comp:.0f} steps/s', '-', None)]
     print('| figure | measured | goal | met |\n|---|---|---|---|')
     for name, value, goal, ok in rows:
         print(f"| {name} | {value} | {goal} | {'-' if ok is None else ('yes' if ok else 'no')} |")
