@@ -129,7 +129,8 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
     """Create the nodes (one process, one executor), spin until SIGINT/SIGTERM or a node
     sets ``finished``, then shut them down in reverse order (the recorder, created first,
     closes last) and exit with the first non-zero ``exit_code``. A parameter error exits 2
-    with a message naming it. ``OOSSIM_EXECUTOR=events|single`` picks the executor."""
+    with a message naming it. ``OOSSIM_EXECUTOR=events|single`` picks the executor;
+    ``OOSSIM_PROFILE=DIR`` writes a cProfile of the spin loop to DIR/<last node>.prof."""
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop: list[int] = []
     signal.signal(signal.SIGINT, lambda signum, _frame: stop.append(signum))
@@ -147,10 +148,19 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
         ex = _make_executor(executor or os.environ.get('OOSSIM_EXECUTOR', 'events'))
         for node in nodes:
             ex.add_node(node)
+        profile_dir = os.environ.get('OOSSIM_PROFILE')   # cProfile of the spin loop
+        profiler = None
+        if profile_dir:
+            import cProfile
+            profiler = cProfile.Profile()
+            profiler.enable()
         try:
             while not stop and not any(n.finished for n in nodes):
                 ex.spin_once(timeout_sec=0.05)
             _drain(ex)                         # messages still in flight in this process
+            if profiler is not None:
+                profiler.disable()
+                profiler.dump_stats(os.path.join(profile_dir, f'{nodes[-1].get_name()}.prof'))
         finally:
             for node in reversed(nodes[1:]):
                 node.on_shutdown()
