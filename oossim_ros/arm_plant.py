@@ -128,12 +128,6 @@ def _twist(value: Any, name: str) -> np.ndarray:
     return t
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """3-vector cross product (np.cross costs ~40 µs a call)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
 def _exp_so3(w: np.ndarray) -> np.ndarray:
     return pin.exp3(np.asarray(w, float))
 
@@ -236,7 +230,7 @@ class _MujocoPhysics(_Physics):
             frame = c.frame.reshape(3, 3)
             f = sign * (frame.T @ buf[:3])
             total[:3] += f
-            total[3:] += _cross(c.pos - com, f) + sign * (frame.T @ buf[3:])
+            total[3:] += rotation.cross(c.pos - com, f) + sign * (frame.T @ buf[3:])
         return total
 
     def contact_penetration(self) -> tuple[float, int]:
@@ -307,7 +301,7 @@ class _PinocchioPhysics(_Physics):
         f = f_tot + self._ext[:3]
         t = t_com + self._ext[3:]                      # about the COM
         o6 = d.oMi[self._jid]
-        t_o = t + _cross(com - o6.translation, f)      # about the link-6 origin
+        t_o = t + rotation.cross(com - o6.translation, f)      # about the link-6 origin
         rt = o6.rotation.T
         self._fext[self._jid] = pin.Force(rt @ f, rt @ t_o)
         return pin.aba(m, d, self.q, self.v, tau, self._fext)
@@ -332,12 +326,12 @@ class _PinocchioPhysics(_Physics):
         pay = self.payload
         r = self._r @ pay.com
         w, a_s, alpha = self._twist[3:], self._acc[:3], self._acc[3:]
-        a_c = a_s + _cross(alpha, r) + _cross(w, _cross(w, r))
+        a_c = a_s + rotation.cross(alpha, r) + rotation.cross(w, rotation.cross(w, r))
         i_w = self._r @ pay.inertia @ self._r.T
         g = np.asarray(GRAVITY)
         f_fl = pay.mass * a_c - pay.mass * g - self._contact_force - self._ext[:3]
-        t_fl = i_w @ alpha + _cross(w, i_w @ w) - self._contact_torque_com - self._ext[3:]
-        t_fl_s = t_fl + _cross(r, f_fl)                # about S
+        t_fl = i_w @ alpha + rotation.cross(w, i_w @ w) - self._contact_torque_com - self._ext[3:]
+        t_fl_s = t_fl + rotation.cross(r, f_fl)                # about S
         rt = self._r.T
         self._wrench = -np.concatenate((rt @ f_fl, rt @ t_fl_s))
         self._com = self._p + r

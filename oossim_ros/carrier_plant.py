@@ -395,7 +395,7 @@ class CarrierPlant(Plant):
             frame = c.frame.reshape(3, 3)
             f = sign * (frame.T @ buf[:3])
             total[:3] += f
-            total[3:] += np.cross(c.pos - com, f) + sign * (frame.T @ buf[3:])
+            total[3:] += rotation.cross(c.pos - com, f) + sign * (frame.T @ buf[3:])
         return total
 
     def contact_penetration(self) -> tuple[float, int]:

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import rotation
+
 
 class FtCompensation:
     def __init__(self, payload_mass: float, payload_com, payload_inertia, gravity,
@@ -41,12 +43,12 @@ class FtCompensation:
         if self.inertial and sensor_twist is not None and sensor_accel is not None:
             w, a_s, alpha = sensor_twist[3:], sensor_accel[:3], sensor_accel[3:]
             r_w = R @ self.com
-            a_c = a_s + np.cross(alpha, r_w) + np.cross(w, np.cross(w, r_w))
+            a_c = a_s + rotation.cross(alpha, r_w) + rotation.cross(w, rotation.cross(w, r_w))
             inertia_w = R @ self.inertia @ R.T
             f_w = f_w - self.mass * a_c
-            tau_w = -(inertia_w @ alpha + np.cross(w, inertia_w @ w))
+            tau_w = -(inertia_w @ alpha + rotation.cross(w, inertia_w @ w))
         f_s = R.T @ f_w
-        return np.concatenate((f_s, np.cross(self.com, f_s) + R.T @ tau_w))
+        return np.concatenate((f_s, rotation.cross(self.com, f_s) + R.T @ tau_w))
 
     def contact_wrench(self, raw_sensor: np.ndarray, sensor_rotation: np.ndarray,
                        sensor_twist: np.ndarray | None = None,
@@ -59,12 +61,12 @@ class FtCompensation:
         R = sensor_rotation
         f_s, tau_s = raw_sensor[:3], raw_sensor[3:]
         f_c = R @ f_s - self.mass * self.gravity
-        tau_c = R @ (tau_s - np.cross(self.com, f_s))
+        tau_c = R @ (tau_s - rotation.cross(self.com, f_s))
         if self.inertial and sensor_twist is not None and sensor_accel is not None:
             w, a_s, alpha = sensor_twist[3:], sensor_accel[:3], sensor_accel[3:]
             r_w = R @ self.com
-            a_c = a_s + np.cross(alpha, r_w) + np.cross(w, np.cross(w, r_w))
+            a_c = a_s + rotation.cross(alpha, r_w) + rotation.cross(w, rotation.cross(w, r_w))
             inertia_w = R @ self.inertia @ R.T
             f_c = f_c + self.mass * a_c
-            tau_c = tau_c + inertia_w @ alpha + np.cross(w, inertia_w @ w)
+            tau_c = tau_c + inertia_w @ alpha + rotation.cross(w, inertia_w @ w)
         return np.concatenate((f_c, tau_c)) + self.noise_std * self._rng.standard_normal(6)

@@ -64,12 +64,6 @@ class BodyState:
     omega_body: np.ndarray    # ω, body frame, rad/s
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for 3-vectors (np.cross is ~20x slower on this size)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
 def _damp(u: np.ndarray, deficit: float, directions: tuple[np.ndarray, ...],
           metric: np.ndarray, eps: float) -> tuple[np.ndarray, float, bool]:
     """Remove exactly `deficit` of ½uᵀGu from u's G-projection on span(directions).
@@ -208,7 +202,7 @@ class RigidBody:
         s = self.state
         f, tau_world = wrench_world[:3], wrench_world[3:]
         tau_body = self.rotation.T @ tau_world
-        chi = tau_body - np.cross(s.omega_body, self.inertia @ s.omega_body)
+        chi = tau_body - rotation.cross(s.omega_body, self.inertia @ s.omega_body)
         s.momentum = s.momentum + dt * f
         s.omega_body = s.omega_body + dt * (self.inertia_inv @ chi)
         s.position = s.position + dt * self.velocity
@@ -219,7 +213,7 @@ class RigidBody:
         s, inertia = self.state, self.inertia
         omega = s.omega_body
         h = 0.5 * float(omega @ inertia @ omega)
-        omega_g = omega - dt * (self.inertia_inv @ _cross(omega, inertia @ omega))
+        omega_g = omega - dt * (self.inertia_inv @ rotation.cross(omega, inertia @ omega))
         h_g = 0.5 * float(omega_g @ inertia @ omega_g)
         if h_g > h > 0.0:
             scale = np.sqrt(h / h_g)
@@ -241,7 +235,7 @@ class RigidBody:
         torque = bool(np.any(tau_world))
 
         def rates(q: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            chi = -_cross(omega, self.inertia @ omega)
+            chi = -rotation.cross(omega, self.inertia @ omega)
             if torque:
                 chi += rotation.to_matrix(q / np.sqrt(q @ q)).T @ tau_world
             domega = self.inertia_inv @ chi

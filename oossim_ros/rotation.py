@@ -5,6 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 
+def cross(a, b) -> np.ndarray:
+    """a × b of two 3-vectors (np.cross costs ~10 µs a call: this is the loop's)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def normalize(q: np.ndarray) -> np.ndarray:
     n = float(np.linalg.norm(q))
     if not np.isfinite(n) or n < 1e-12:

@@ -6,11 +6,13 @@ v_B = v_A + ω × (B − A), ω unchanged.
 
 import numpy as np
 
+from . import rotation
+
 
 def shift_twist(twist: np.ndarray, offset_world: np.ndarray) -> np.ndarray:
     """Twist of the point ``A + offset_world`` from the twist of A."""
     v, w = twist[:3], twist[3:]
-    return np.concatenate((v + np.cross(w, offset_world), w))
+    return np.concatenate((v + rotation.cross(w, offset_world), w))
 
 
 def com_to_sensor(twist_com: np.ndarray, com_offset_world: np.ndarray) -> np.ndarray:

@@ -20,13 +20,13 @@ class DelayChannelNode(StepNode):
             if p['measurement_path'] else None
         self.pub = self.output(topics.DELAY_TWIST, TwistStamped)
         self.info_pub = self.output(topics.DELAY_INFO, Vector3Stamped)
-        self.add_input(topics.SAT_TWIST, TwistStamped, topics.FRAME_WORLD, messages.twist_vec)
+        self.add_input(topics.SAT_TWIST, TwistStamped, topics.FRAME_WORLD)
         if self.measurement is not None:
             # runs a half step ahead of the command path: the satellite needs the
             # wrench of step k before it can publish its twist of step k
             self.wrench_pub = self.output(topics.DELAY_WRENCH, WrenchStamped)
             self.add_input(topics.FT_WRENCH, WrenchStamped, topics.FRAME_WORLD,
-                           messages.wrench_vec, group='measurement',
+                           group='measurement',
                            compute=self.compute_measurement)
 
     def compute_measurement(self, stamp, values):

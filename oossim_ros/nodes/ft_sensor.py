@@ -30,10 +30,10 @@ class FtSensorNode(StepNode):
                                     output_decimation=p['output_decimation'])
         self.pub = self.output(topics.FT_WRENCH, WrenchStamped)
         self.add_input(topics.TCP_POSE, PoseStamped, topics.FRAME_WORLD,
-                       lambda m: messages.pose_vecs(m)[1])
-        self.add_input(topics.TCP_TWIST, TwistStamped, topics.FRAME_WORLD, messages.twist_vec)
-        self.add_input(topics.TCP_ACCEL, AccelStamped, topics.FRAME_WORLD, messages.accel_vec)
-        self.add_input(topics.FT_RAW, WrenchStamped, topics.FRAME_SENSOR, messages.wrench_vec)
+                       messages.pose_quaternion)
+        self.add_input(topics.TCP_TWIST, TwistStamped, topics.FRAME_WORLD)
+        self.add_input(topics.TCP_ACCEL, AccelStamped, topics.FRAME_WORLD)
+        self.add_input(topics.FT_RAW, WrenchStamped, topics.FRAME_SENSOR)
         self.create_service(Trigger, '~/tare', self._on_tare)
 
     def _on_tare(self, _request, response):

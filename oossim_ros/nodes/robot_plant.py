@@ -18,7 +18,7 @@ from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchSta
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from .. import rotation, topics
+from .. import cdr, rotation, topics
 from ..twist_transport import com_to_sensor
 from ..arm_plant import ArmPlant
 from ..carrier_plant import CarrierPlant
@@ -77,7 +77,7 @@ class RobotPlantNode(OossimNode):
         self.pubs = pubs
         self.latest_cmd: tuple[int, np.ndarray] | None = None
         self.create_subscription(TwistStamped, topics.TDPA_TWIST.name, self._on_command,
-                                 qos_for(topics.TDPA_TWIST))
+                                 qos_for(topics.TDPA_TWIST), raw=True)
         self._wait_for = [n for n in p['wait_for_nodes'].split(',') if n.strip()]
         self._startup_deadline = time.monotonic() + p['startup_timeout']
         self._ready_since = None
@@ -127,26 +127,21 @@ class RobotPlantNode(OossimNode):
         ns = self._stamp(self.k)
         pl = self.plant
         pos, quat = pl.tcp_pose()
-        clock = Clock()
-        clock.clock.sec, clock.clock.nanosec = divmod(ns, 1_000_000_000)
-        js = JointState()
-        messages.set_stamp(js, ns, topics.FRAME_WORLD)
-        js.name = list(pl.joint_names)
-        js.position = [float(x) for x in pl.joint_positions()]
-        js.velocity = [float(x) for x in pl.joint_velocities()]
-        out = [(self.pubs[topics.CLOCK.name], clock),
-               (self.pubs[topics.JOINT_STATES.name], js),
-               (self.pubs[topics.TCP_POSE.name],
-                messages.pose_msg(pos, quat, ns, topics.FRAME_WORLD)),
-               (self.pubs[topics.TCP_TWIST.name],
-                messages.twist_msg(pl.tcp_twist(), ns, topics.FRAME_WORLD)),
+        world = topics.FRAME_WORLD
+        # the loop's inputs first (ft_sensor and tdpa wait for them), then the records
+        out = [(self.pubs[topics.TCP_POSE.name], messages.pose_msg(pos, quat, ns, world)),
+               (self.pubs[topics.TCP_TWIST.name], messages.twist_msg(pl.tcp_twist(), ns, world)),
                (self.pubs[topics.TCP_ACCEL.name],
-                messages.accel_msg(pl.tcp_acceleration(), ns, topics.FRAME_WORLD)),
-               (self.pubs[topics.CONTACT_WRENCH.name],   # ground truth: contacts + push
-                messages.wrench_msg(pl.contact_wrench_world() + self.push, ns,
-                                    topics.FRAME_WORLD)),
+                messages.accel_msg(pl.tcp_acceleration(), ns, world)),
                (self.pubs[topics.FT_RAW.name],
-                messages.wrench_msg(pl.flange_wrench(), ns, topics.FRAME_SENSOR))]
+                messages.wrench_msg(pl.flange_wrench(), ns, topics.FRAME_SENSOR)),
+               (self.pubs[topics.CONTACT_WRENCH.name],   # ground truth: contacts + push
+                messages.wrench_msg(pl.contact_wrench_world() + self.push, ns, world)),
+               (self.pubs[topics.JOINT_STATES.name],
+                cdr.encode_joint_state(ns, world, pl.joint_names,
+                                       pl.joint_positions().tolist(),
+                                       pl.joint_velocities().tolist())),
+               (self.pubs[topics.CLOCK.name], cdr.encode_clock(ns))]
         self._outputs = out
         self._resend()
 
@@ -241,15 +236,20 @@ class RobotPlantNode(OossimNode):
                                period_jitter_p99_us=int(np.percentile(err, 99)),
                                period_jitter_max_us=int(err.max()))
 
-    def _on_command(self, msg: TwistStamped):
-        if msg.header.frame_id != topics.FRAME_WORLD:
+    def _on_command(self, data: bytes):
+        try:
+            msg = messages.read(data, TwistStamped)
+        except cdr.CdrError:
+            self.count('rejected_malformed')
+            return
+        if msg.frame_id != topics.FRAME_WORLD:
             self.count('rejected_frame')
             return
-        cmd = messages.twist_vec(msg)
+        cmd = msg.values
         if not messages.valid(cmd):
             self.count('rejected_invalid')
             return
-        ns = messages.stamp_ns(msg)
+        ns = msg.stamp_ns
         if not self.started or self.finished:
             return
         if self.stop_cause is not None and not self.stop_latched:

@@ -22,7 +22,7 @@ class SatelliteDynamicsNode(StepNode):
         self.energy_pub = self.output(topics.SAT_ENERGY, Vector3Stamped)
         self.damping_pub = self.output(topics.SAT_DAMPING, Vector3Stamped)
         self.wrench_topic = topics.DELAY_WRENCH if p['measurement_path'] else topics.FT_WRENCH
-        self.add_input(self.wrench_topic, WrenchStamped, topics.FRAME_WORLD, messages.wrench_vec)
+        self.add_input(self.wrench_topic, WrenchStamped, topics.FRAME_WORLD)
 
     def compute(self, stamp, values):
         b = self.body

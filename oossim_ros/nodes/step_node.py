@@ -8,7 +8,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .. import topics
+from .. import cdr, topics
 from ..stamp_sync import StampSync
 from . import messages
 from .runtime import OossimNode, qos_for
@@ -34,23 +34,29 @@ class StepNode(OossimNode):
         self._groups: dict[str, _Group] = {}
 
     def add_input(self, topic: topics.Topic, msg_type, frame: str,
-                  convert: Callable[[Any], Any], group: str = 'step',
+                  convert: Callable[[np.ndarray], Any] | None = None, group: str = 'step',
                   compute: Callable[[int, dict[str, Any]], Outputs] | None = None) -> None:
+        """Subscribe (raw CDR) to a stamped ``msg_type``; ``convert`` maps its float64
+        fields to the value ``compute`` gets (default: the fields as they are)."""
         g = self._groups.setdefault(group, _Group(compute or self.compute))
         slot = topic.name
         g.slots.append(slot)
         g.sync = StampSync(tuple(g.slots))
 
-        def on_message(msg, slot=slot, g=g):
-            if msg.header.frame_id != frame:
+        def on_message(data: bytes, slot=slot, g=g):
+            try:
+                msg = messages.read(data, msg_type)
+            except cdr.CdrError:
+                self.count(f'rejected_malformed:{slot}')
+                return
+            if msg.frame_id != frame:
                 self.count(f'rejected_frame:{slot}')
                 return
-            value = convert(msg)
-            if not all(messages.valid(np.asarray(v, float)) for v in
-                       (value if isinstance(value, tuple) else (value,))):
+            if not messages.valid(msg.values):
                 self.count(f'rejected_invalid:{slot}')
                 return
-            done = g.sync.add(slot, messages.stamp_ns(msg), value)
+            value = msg.values if convert is None else convert(msg.values)
+            done = g.sync.add(slot, msg.stamp_ns, value)
             self.counters['stale_inputs'] = sum(x.sync.stale for x in self._groups.values())
             for stamp, values in done:
                 if not values:          # repeat of the last step: re-send its result
@@ -61,7 +67,7 @@ class StepNode(OossimNode):
                 for pub, out in g.cached:
                     pub.publish(out)
 
-        self.create_subscription(msg_type, topic.name, on_message, qos_for(topic))
+        self.create_subscription(msg_type, topic.name, on_message, qos_for(topic), raw=True)
 
     def output(self, topic: topics.Topic, msg_type):
         return self.create_publisher(msg_type, topic.name, qos_for(topic))

@@ -26,12 +26,12 @@ class TdpaNode(StepNode):
         self.energy_pub = self.output(topics.TDPA_ENERGY, Vector3Stamped)
         self.channel_pub = self.output(topics.TDPA_CHANNEL, Vector3Stamped)
         self.beta_pub = self.output(topics.TDPA_BETA, TwistStamped)
-        self.add_input(topics.FT_WRENCH, WrenchStamped, topics.FRAME_WORLD, messages.wrench_vec)
-        self.add_input(topics.SAT_TWIST, TwistStamped, topics.FRAME_WORLD, messages.twist_vec)
-        self.add_input(topics.DELAY_TWIST, TwistStamped, topics.FRAME_WORLD, messages.twist_vec)
+        self.add_input(topics.FT_WRENCH, WrenchStamped, topics.FRAME_WORLD)
+        self.add_input(topics.SAT_TWIST, TwistStamped, topics.FRAME_WORLD)
+        self.add_input(topics.DELAY_TWIST, TwistStamped, topics.FRAME_WORLD)
         self.add_input(topics.TCP_POSE, PoseStamped, topics.FRAME_WORLD,
-                       lambda m: messages.pose_vecs(m)[1])
-        self.add_input(topics.TCP_TWIST, TwistStamped, topics.FRAME_WORLD, messages.twist_vec)
+                       messages.pose_quaternion)
+        self.add_input(topics.TCP_TWIST, TwistStamped, topics.FRAME_WORLD)
 
     def compute(self, stamp, values):
         R = rotation.to_matrix(rotation.normalize(values[topics.TCP_POSE.name]))
