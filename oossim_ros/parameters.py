@@ -127,12 +127,15 @@ def _delay_path(prefix: str, what: str) -> list[Spec]:
 CONTROL_PERIOD = _d('control_period', 0.001, 'sample time T of the loop', 1e-4, 0.1, 's')
 SEED = _i('seed', 0, 'seed of the random generators (noise, delay models)', 0, 2**31 - 1)
 GRAVITY = _v('gravity', [0.0, 0.0, -9.81], 'gravity vector in the world frame', -20, 20, 'm/s^2')
+INPUT_DEPTH = _i('input_depth', 0, 'history depth of the loop inputs; 0: automatic, 100 in '
+                 'lockstep (every step kept) and 1 in realtime (only the newest: no backlog, '
+                 'late steps are skipped; run_sim.sh resolves it)', 0, 10000)
 DIAG_PERIOD = _d('diagnostics_period', 1.0, 'period of the diagnostics message (message time)',
                  0.01, 60, 's')
 
 NODE_PARAMETERS: dict[str, list[Spec]] = {
     'ft_sensor': [
-        CONTROL_PERIOD, SEED, GRAVITY, DIAG_PERIOD,
+        CONTROL_PERIOD, SEED, GRAVITY, DIAG_PERIOD, INPUT_DEPTH,
         _d('payload_mass', 100.0, 'known mock-up mass removed from the raw wrench', 0, 1e4, 'kg'),
         _v('payload_com', [0.0, 0.0, -0.3], 'known mock-up centre of mass in the sensor frame',
            -5, 5, 'm'),
@@ -159,7 +162,7 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _i('tare_samples', 100, 'samples averaged by the ~/tare service', 1, 100000),
     ],
     'satellite_dynamics': [
-        CONTROL_PERIOD, DIAG_PERIOD,
+        CONTROL_PERIOD, DIAG_PERIOD, INPUT_DEPTH,
         _s('integrator', 'euler', 'time integration of the free-floating body: euler '
            '(explicit), passive (explicit + energy observer and damper), reference (accurate)',
            ['euler', 'passive', 'reference']),
@@ -178,14 +181,14 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'from delay_channel.measurement_path)'),
     ],
     'delay_channel': [
-        CONTROL_PERIOD, SEED, DIAG_PERIOD,
+        CONTROL_PERIOD, SEED, DIAG_PERIOD, INPUT_DEPTH,
         *_delay_path('', 'command path (satellite -> robot)'),
         _b('measurement_path', False, 'also delay the measurement path: relay ft_sensor/wrench '
            'to delay/wrench, which satellite_dynamics then reads'),
         *_delay_path('measurement_', 'measurement path (FT -> satellite)'),
     ],
     'tdpa': [
-        CONTROL_PERIOD, DIAG_PERIOD,
+        CONTROL_PERIOD, DIAG_PERIOD, INPUT_DEPTH,
         _s('pc_mode', 'standard', 'passivity controller: off (observer only), standard '
            '(scalar damper) or optimal (per-axis damping closest to the undelayed twist)',
            ['off', 'standard', 'optimal']),
@@ -205,7 +208,7 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'this (above the sensor noise)', 0, 1e4, 'N'),
     ],
     'robot_plant': [
-        CONTROL_PERIOD, DIAG_PERIOD,
+        CONTROL_PERIOD, DIAG_PERIOD, INPUT_DEPTH,
         _s('plant', 'arm', 'the robot: carrier (6-DoF position-servoed mechanism) or arm '
            '(KR-120-class 6-axis arm with DC-motor joint servos)', ['carrier', 'arm']),
         _s('plant_backend', 'mujoco', 'physics of the arm: mujoco (full contact) or pinocchio '

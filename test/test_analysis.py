@@ -228,7 +228,10 @@ def test_realtime_timing_section(sims):
     # machine, 84-93 Hz with the machine loaded 5-7x over by other jobs
     assert 70.0 <= tm['step_rate_hz'] <= 102.0
     assert tm['rates']['/clock']['mean_hz'] == tm['step_rate_hz']
-    assert 50.0 <= tm['rates']['/tdpa/twist']['mean_hz'] <= 102.0
+    # one command per plant step at most; its mean rate over the receive times may exceed
+    # the plant's slightly (the first command's latency shortens its span)
+    cmd = tm['rates']['/tdpa/twist']
+    assert cmd['messages'] <= tm['rates']['/clock']['messages'] and cmd['mean_hz'] >= 50.0
     p1, p99 = tm['rates']['/clock']['period_p1_ms'], tm['rates']['/clock']['period_p99_ms']
     assert 0.0 < p1 <= 1000.0 / tm['step_rate_hz'] <= p99
     dl = tm['deadline_misses']

@@ -80,3 +80,21 @@ def test_prepare_run_checks_push_schedule_shape(tmp_path, capsys):
                            'robot_plant.push_schedule=[0.1, 0.1, 5.0]', '--bag-dir', 'b',
                            '--output', str(tmp_path / 'p.yaml')])
     assert rc == 2 and 'push_schedule needs groups of 8' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('args,depth', [([], 100), (['--timing', 'realtime'], 1),
+                                        (['--timing', 'realtime', '--set',
+                                          'tdpa.input_depth=7'], None)])
+def test_input_depth_follows_the_timing_mode(tmp_path, args, depth):
+    """input_depth 0 resolves to 100 (lockstep: every step kept) or 1 (realtime: only the
+    newest input, no backlog); an explicit value stays."""
+    out = tmp_path / 'p.yaml'
+    assert prepare_run.main(['--config-dir', str(CONFIG), '--bag-dir', 'b', '--output', str(out),
+                             *args]) == 0
+    params = yaml.safe_load(out.read_text())
+    loop = ['ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa', 'robot_plant']
+    got = {n: params[n]['ros__parameters']['input_depth'] for n in loop}
+    if depth is None:
+        assert got['tdpa'] == 7 and got['ft_sensor'] == 1
+    else:
+        assert set(got.values()) == {depth}

@@ -57,6 +57,7 @@ class RobotPlantNode(OossimNode):
         self.total_steps = int(round(p['duration'] / p['control_period'])) or None
         self.k = 0
         self.held = np.asarray(p['initial_twist'], float)   # the command in force
+        self._held_stamp: int | None = None                 # ... computed for this step
         self.started = False
         self._outputs = []
         self._sent_wall = 0.0
@@ -77,7 +78,7 @@ class RobotPlantNode(OossimNode):
         self.pubs = pubs
         self.latest_cmd: tuple[int, np.ndarray] | None = None
         self.create_subscription(TwistStamped, topics.TDPA_TWIST.name, self._on_command,
-                                 qos_for(topics.TDPA_TWIST), raw=True)
+                                 self.input_qos(topics.TDPA_TWIST), raw=True)
         self._wait_for = [n for n in p['wait_for_nodes'].split(',') if n.strip()]
         self._startup_deadline = time.monotonic() + p['startup_timeout']
         self._ready_since = None
@@ -197,11 +198,19 @@ class RobotPlantNode(OossimNode):
         if not self.finished:
             self._advance(self.held)
 
-    def _advance(self, cmd_com: np.ndarray):
-        """Apply the command (COM twist, world) for one period and publish step k+1."""
+    def _advance(self, cmd_com: np.ndarray, cmd_stamp: int | None = None):
+        """Apply the command (COM twist, world) for one period and publish step k+1.
+        ``cmd_stamp``: the step the command was computed for; the commanded acceleration
+        is taken over the commands' own time step (realtime may skip some)."""
         T = self.p['control_period']
+        dt = T
+        prev = self._held_stamp
+        if cmd_stamp is not None and prev is not None and cmd_stamp > prev:
+            dt = max(T, (cmd_stamp - prev) * 1e-9)
+        if cmd_stamp is not None:
+            self._held_stamp = cmd_stamp
         if self.stop_cause is None:
-            cause = self.limits.violation(cmd_com, self.held, T, self.plant.contact_wrench_world())
+            cause = self.limits.violation(cmd_com, self.held, dt, self.plant.contact_wrench_world())
             if cause is not None:
                 self._protective_stop(f'safety limit: {cause}', latched=True)
         if self.stop_cause is not None:
@@ -270,7 +279,7 @@ class RobotPlantNode(OossimNode):
             self.latest_cmd = (ns, cmd)
             return
         if ns == self._stamp(self.k):
-            self._advance(cmd)
+            self._advance(cmd, ns)
         elif ns < self._stamp(self.k):
             self.count('stale_commands')
         else:
@@ -305,11 +314,11 @@ class RobotPlantNode(OossimNode):
             return
         expected = self._stamp(self.k)
         if self.latest_cmd is not None and self.latest_cmd[0] == expected:
-            cmd = self.latest_cmd[1]
+            stamp, cmd = self.latest_cmd
         else:
-            cmd = self.held if self.latest_cmd is None else self.latest_cmd[1]
+            stamp, cmd = (None, self.held) if self.latest_cmd is None else self.latest_cmd
             self.count('held_commands')
-        self._advance(cmd)
+        self._advance(cmd, stamp)
 
     def on_shutdown(self):
         self._rate_report()

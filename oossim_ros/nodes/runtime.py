@@ -32,8 +32,15 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def qos_for(topic: topics.Topic) -> QoSProfile:
-    return LATCHED_QOS if topic.latched else LOOP_QOS
+def qos_for(topic: topics.Topic, depth: int = 0) -> QoSProfile:
+    """The topic's QoS; ``depth`` > 0 overrides the loop history depth (inputs)."""
+    if topic.latched:
+        return LATCHED_QOS
+    if depth and depth != LOOP_QOS.depth:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+    return LOOP_QOS
 
 
 def _descriptor(spec) -> ParameterDescriptor:
@@ -63,6 +70,10 @@ class OossimNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
                                                LOOP_QOS)
         self._last_diag_ns: int | None = None
+
+    def input_qos(self, topic: topics.Topic) -> QoSProfile:
+        """QoS of a loop input: history depth ``input_depth`` (0: lockstep's 100)."""
+        return qos_for(topic, int(self.p.get('input_depth', 0)))
 
     def _declare(self, name: str) -> dict:
         overrides = self._parameter_overrides  # values given on the command line / file

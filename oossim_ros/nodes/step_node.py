@@ -67,7 +67,8 @@ class StepNode(OossimNode):
                 for pub, out in g.cached:
                     pub.publish(out)
 
-        self.create_subscription(msg_type, topic.name, on_message, qos_for(topic), raw=True)
+        self.create_subscription(msg_type, topic.name, on_message, self.input_qos(topic),
+                                 raw=True)
 
     def output(self, topic: topics.Topic, msg_type):
         return self.create_publisher(msg_type, topic.name, qos_for(topic))

@@ -63,6 +63,10 @@ def check_consistency(params: dict) -> None:
         raise ParameterError(str(exc)) from None
     params['satellite_dynamics']['measurement_path'] = dc['measurement_path']
     plant = params['robot_plant']
+    auto_depth = 1 if plant['timing'] == 'realtime' else 100
+    for node in params.values():          # input_depth 0: by the timing mode
+        if node.get('input_depth') == 0:
+            node['input_depth'] = auto_depth
     try:
         PushSchedule(plant['push_schedule'], plant['push_profile'])
     except ValueError as exc:
