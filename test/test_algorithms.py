@@ -112,50 +112,18 @@ def test_pc_saturation_is_counted():
     assert out.saturated and pc.saturations == 1 and out.passivity < 0
 
 
-def delayed_contact(pc_mode: str, delay_ms: float, k_wall=2e4, duration=3.0):
-    """1-D satellite (100 kg, 0.05 m/s) rendered by an ideal plant through a delay,
-    bouncing on a spring wall. Returns (speeds after each contact, min W + E_d)."""
-    m, T_ = 100.0, 1e-3
-    sat = RigidBody(m, np.eye(3), [0, 0, 0], [1, 0, 0, 0], [0.05, 0, 0, 0, 0, 0])
-    line = DelayLine(delay_samples(delay_ms * 1e-3, T_))
-    pc = PassivityController(T_, pc_mode, beta_max=10.0)
-    x, wall = 0.0, 0.01
-    in_contact, speeds, min_pass = False, [], np.inf
-    for _ in range(int(duration / T_)):
-        f = np.zeros(6)
-        f[0] = -k_wall * (x - wall) if x > wall else 0.0
-        if in_contact and f[0] == 0.0:
-            speeds.append(abs(sat.velocity[0]))
-        in_contact = f[0] != 0.0
-        sat.step_euler(f, T_)
-        v1 = sat.twist_world()
-        out = pc.step(f, v1, line.push(v1))
-        min_pass = min(min_pass, out.passivity)
-        x += T_ * out.command[0]
-    return speeds, min_pass
-
-
-def test_delayed_contact_gains_energy_without_pc_and_not_with_it():
-    speeds_off, pass_off = delayed_contact('off', 20.0)
-    speeds_std, pass_std = delayed_contact('standard', 20.0)
-    assert speeds_off and speeds_off[0] > 0.05 * 1.05, speeds_off   # energy created
-    assert pass_off < 0
-    # what remains (~1e-5 relative) is explicit Euler's own gain, not the delay's
-    assert speeds_std and all(s <= 0.05 * (1 + 1e-4) for s in speeds_std), speeds_std
-    assert pass_std >= -1e-12
-
-
-def lagging_contact(observer: str, delay_ms: float, lag_samples=3, tau=0.01, k_wall=2e4,
-                    duration=3.0):
-    """As ``delayed_contact`` but the plant lags: the achieved velocity v_m follows the
-    command v2 after ``lag_samples`` and a first-order lag ``tau`` (a servo), and the
-    wall sees x += T·v_m. Returns (speeds after each contact, min W + E_d, min W_c,
+def delayed_contact(pc_mode: str, delay_ms: float, k_wall=2e4, duration=3.0,
+                    observer='delay', lag_samples=0, tau=0.0):
+    """1-D satellite (100 kg, 0.05 m/s) rendered through a delay, bouncing on a spring
+    wall. The plant is ideal, or lags: its velocity v_m follows the command v2 after
+    ``lag_samples`` and a first-order lag ``tau`` (a servo); the wall sees x += T·v_m.
+    Returns (speeds after each contact, min W + E_d, min W_c,
     max |W_p − Σ T·F·(v_m − v2)|)."""
     m, T_ = 100.0, 1e-3
     sat = RigidBody(m, np.eye(3), [0, 0, 0], [1, 0, 0, 0], [0.05, 0, 0, 0, 0, 0])
     line = DelayLine(delay_samples(delay_ms * 1e-3, T_))
     lag = DelayLine(lag_samples)
-    pc = PassivityController(T_, 'standard', beta_max=10.0, observer=observer)
+    pc = PassivityController(T_, pc_mode, beta_max=10.0, observer=observer)
     x, wall, a = 0.0, 0.01, T_ / (tau + T_)
     v_m = np.array([0.05, 0, 0, 0, 0, 0])
     for _ in range(lag_samples):
@@ -178,13 +146,25 @@ def lagging_contact(observer: str, delay_ms: float, lag_samples=3, tau=0.01, k_w
     return speeds, min_pass, min_channel, plant_err
 
 
+def test_delayed_contact_gains_energy_without_pc_and_not_with_it():
+    speeds_off, pass_off, _, _ = delayed_contact('off', 20.0)
+    speeds_std, pass_std, _, _ = delayed_contact('standard', 20.0)
+    assert speeds_off and speeds_off[0] > 0.05 * 1.05, speeds_off   # energy created
+    assert pass_off < 0
+    # what remains (~1e-5 relative) is explicit Euler's own gain, not the delay's
+    assert speeds_std and all(s <= 0.05 * (1 + 1e-4) for s in speeds_std), speeds_std
+    assert pass_std >= -1e-12
+
+
 @pytest.mark.parametrize('delay_ms', [0.0, 20.0])
 def test_channel_observer_covers_the_plant_lag(delay_ms):
     """The commanded-twist observer cannot see a lagging robot: the bounce gains energy
     even with no delay. The channel observer (measured twist) removes it, and the delay
     port stays passive at every sample with either."""
-    sp_delay, pass_delay, ch_delay, _ = lagging_contact('delay', delay_ms)
-    sp_chan, pass_chan, ch_chan, plant_err = lagging_contact('channel', delay_ms)
+    lagging = dict(lag_samples=3, tau=0.01)
+    sp_delay, pass_delay, ch_delay, _ = delayed_contact('standard', delay_ms, **lagging)
+    sp_chan, pass_chan, ch_chan, plant_err = delayed_contact('standard', delay_ms,
+                                                             observer='channel', **lagging)
     assert sp_delay and sp_delay[0] > 0.05 * 1.01, sp_delay      # the lag creates energy
     assert ch_delay < 0                                           # ... and W_c shows it
     assert sp_chan and all(s <= 0.05 for s in sp_chan), sp_chan
