@@ -202,8 +202,10 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'move the measured twist to the COM)', -5, 5, 'm'),
         _i('plant_lag_periods', 5, 'channel observer: cycles before the damping shows in the '
            'measured twist (that much dissipation is counted in flight)', 0, 1000),
-        _d('correction_rate', 2.0, 'channel observer: largest change of the damping correction '
-           'beta*F per second', 1e-6, 1e6, 'm/s^2'),
+        _d('correction_rate', 2.0, 'channel observer: largest change of the linear part of its '
+           'correction per second', 1e-6, 1e6, 'm/s^2'),
+        _d('correction_angular_rate', 0.2, 'channel observer: largest change of the angular '
+           'part of its correction per second', 1e-6, 1e6, 'rad/s^2'),
         _d('channel_force_min', 2.0, 'channel observer: it damps only while |F| is at least '
            'this (above the sensor noise)', 0, 1e4, 'N'),
     ],

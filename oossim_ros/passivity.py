@@ -28,9 +28,9 @@ contains what the controller's damping achieved, so it is not credited with E_d.
     v2 = v1d + c_c + β∘F,   E_d += T·Fᵀ(c_c + β∘F),
 c_c tracking the damper β_c·F that would remove the deficit −(W_c + E_d of the last
 ``plant_lag_periods`` cycles: the damping shows in v_m only after the plant's lag, so
-that much is still in flight), moving by at most ``correction_rate``·T per cycle (a
-robot cannot follow velocity steps; it also ramps out, rather than jumps, when the
-contact ends), and damping only in contact (‖F‖ ≥ ``channel_force_min``: white sensor
+that much is still in flight), moving by at most ``correction_rate``·T per cycle
+(linear part; ``correction_angular_rate``·T the angular part; a robot cannot follow
+velocity steps, and the correction ramps out rather than jumps when the contact ends), and damping only in contact (‖F‖ ≥ ``channel_force_min``: white sensor
 noise never shows in v_m, so damping it would never end). β then restores the delay
 port, W + E_d ≥ 0, at every sample as before; unmet channel deficit stays pending (W_c
 dips by about the energy of the lag, then recovers).
@@ -71,7 +71,7 @@ class PassivityController:
     def __init__(self, period: float, mode: str = 'standard', beta_max: float = 1.0,
                  force_epsilon: float = 1e-3, observer: str = 'delay',
                  plant_lag_periods: int = 5, correction_rate: float = 2.0,
-                 channel_force_min: float = 2.0):
+                 channel_force_min: float = 2.0, correction_angular_rate: float = 0.2):
         if mode not in PC_MODES:
             raise ValueError(f'pc_mode must be one of {PC_MODES}, got {mode!r}')
         if observer not in OBSERVERS:
@@ -81,7 +81,8 @@ class PassivityController:
         self.observer = observer
         self.beta_max = beta_max
         self.force_epsilon = force_epsilon
-        self.correction_step = correction_rate * period   # ‖Δ(β∘F)‖ per cycle, m/s
+        self.correction_step = correction_rate * period   # ‖Δc_c‖ per cycle: m/s
+        self.correction_angular_step = correction_angular_rate * period   # ... rad/s
         self.channel_force_min = channel_force_min
         self.observed = 0.0
         self.dissipated = 0.0
@@ -101,9 +102,11 @@ class PassivityController:
         if pending > 0 and norm2 >= max(self.channel_force_min, self.force_epsilon) ** 2:
             target = min(pending / (self.period * norm2), self.beta_max) * wrench
         move = target - self._channel
-        size = float(np.linalg.norm(move))
-        if size > self.correction_step:
-            move *= self.correction_step / size
+        for part, step in ((slice(0, 3), self.correction_step),
+                           (slice(3, 6), self.correction_angular_step)):
+            size = float(np.linalg.norm(move[part]))
+            if size > step:
+                move[part] *= step / size
         return self._channel + move
 
     def step(self, wrench: np.ndarray, v1: np.ndarray, v1_delayed: np.ndarray,

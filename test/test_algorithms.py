@@ -200,6 +200,18 @@ def test_channel_correction_is_rate_limited_and_ignores_sensor_noise():
     assert np.all(prev == 0.0) and all(s == 0.0 for s in steps[-250:])   # ramped out
 
 
+def test_channel_correction_rates_are_per_part():
+    """A torque-only deficit ramps the angular correction at correction_angular_rate."""
+    pc = PassivityController(T, 'standard', beta_max=10.0, observer='channel',
+                             correction_rate=2.0, correction_angular_rate=0.2)
+    v1 = np.array([0, 0, 0, 0, 0, 0.1])
+    tau = np.array([0, 0, 0, 0, 0, 5.0])
+    for k in range(1, 51):
+        out = pc.step(tau, v1, v1, v1 - [0, 0, 0, 0, 0, 0.01])
+        assert out.channel_correction[5] == pytest.approx(k * 0.2 * T)
+        assert np.all(out.channel_correction[:3] == 0.0)
+
+
 def test_ft_compensation_removes_static_payload():
     m, r = 100.0, np.array([0.0, 0.0, -0.3])
     g = np.array([0, 0, -9.81])

@@ -20,7 +20,8 @@ class TdpaNode(StepNode):
         p = self.p
         self.pc = PassivityController(p['control_period'], p['pc_mode'], p['beta_max'],
                                       p['force_epsilon'], p['observer'], p['plant_lag_periods'],
-                                      p['correction_rate'], p['channel_force_min'])
+                                      p['correction_rate'], p['channel_force_min'],
+                                      p['correction_angular_rate'])
         self.com = np.asarray(p['mockup_com'], float)
         self.cmd_pub = self.output(topics.TDPA_TWIST, TwistStamped)
         self.energy_pub = self.output(topics.TDPA_ENERGY, Vector3Stamped)
