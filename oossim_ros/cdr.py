@@ -7,7 +7,8 @@ uint32 len, frame_id + NUL`` (the header), zero padding to a multiple of 8 (alig
 counts from the byte after the encapsulation), then its float64 fields in message order
 (PoseStamped: position x, y, z, orientation x, y, z, w). rclpy publishes such bytes as
 is and hands them over raw (``raw=True``): this saves creating ~6 Python objects per
-message each way. ``test_cdr`` checks every encoding byte for byte against rclpy's.
+message each way. ``test_cdr`` checks the encodings against rclpy (byte for byte but
+for the padding, which rclpy leaves uninitialised) and rosbags.
 """
 
 from __future__ import annotations

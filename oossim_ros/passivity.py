@@ -30,8 +30,9 @@ c_c tracking the damper β_c·F that would remove the deficit −(W_c + E_d of t
 ``plant_lag_periods`` cycles: the damping shows in v_m only after the plant's lag, so
 that much is still in flight), moving by at most ``correction_rate``·T per cycle
 (linear part; ``correction_angular_rate``·T the angular part; a robot cannot follow
-velocity steps, and the correction ramps out rather than jumps when the contact ends), and damping only in contact (‖F‖ ≥ ``channel_force_min``: white sensor
-noise never shows in v_m, so damping it would never end). β then restores the delay
+velocity steps, and the correction ramps out rather than jumps when the contact ends),
+and damping only in contact (‖F‖ ≥ ``channel_force_min``: white sensor noise never shows
+in v_m, so damping it would never end). β then restores the delay
 port, W + E_d ≥ 0, at every sample as before; unmet channel deficit stays pending (W_c
 dips by about the energy of the lag, then recovers).
 W_p = W_c − (W + E_d) = Σ T·F·(v_m − v2) is the plant's share.
@@ -87,13 +88,13 @@ class PassivityController:
         self.observed = 0.0
         self.dissipated = 0.0
         self.channel = 0.0       # W_c: delay + controller + plant, from the measured twist
-        self.plant = 0.0         # W_p: the plant's share, Σ T·F·(v_m − v2)
         self.saturations = 0
         self._in_flight: deque[float] = deque(maxlen=plant_lag_periods)
         self._channel = np.zeros(6)      # c_c: the channel's correction of v2
 
     def _channel_correction(self, wrench: np.ndarray, norm2: float) -> np.ndarray:
-        """c_c(k): moves by at most ``correction_step`` towards the damper β_c·F that
+        """c_c(k): moves by at most ``correction_step`` (angular part:
+        ``correction_angular_step``) towards the damper β_c·F that
         would remove the channel deficit −(W_c + in-flight dissipation) this cycle, in
         contact only (‖F‖ ≥ channel_force_min: white sensor noise never shows in v_m, so
         damping it would never end); towards 0 otherwise."""
@@ -144,11 +145,10 @@ class PassivityController:
         else:
             beta_vec = np.zeros(6)
         self._in_flight.append(self.dissipated - before)
-        if v_measured is not None:
-            self.plant = self.channel - self.observed - self.dissipated
+        plant = self.channel - self.observed - self.dissipated if v_measured is not None else 0.0
         return PassivityOutput(v1_delayed + beta_vec * wrench + self._channel, beta_vec,
                                self.observed, self.dissipated, saturated, self.channel,
-                               self.plant, self._channel.copy())
+                               plant, self._channel.copy())
 
 
 def optimal_beta(force: Sequence[float], error: Sequence[float], energy: float,

@@ -19,11 +19,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from .. import cdr, rotation, topics
-from ..twist_transport import com_to_sensor
 from ..arm_plant import ArmPlant
 from ..carrier_plant import CarrierPlant
 from ..push_schedule import PushSchedule
 from ..safety import SafetyLimits
+from ..twist_transport import com_to_sensor
 from . import messages
 from .runtime import OossimNode, run, qos_for
 

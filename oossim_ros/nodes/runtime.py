@@ -37,9 +37,8 @@ def qos_for(topic: topics.Topic, depth: int = 0) -> QoSProfile:
     if topic.latched:
         return LATCHED_QOS
     if depth and depth != LOOP_QOS.depth:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
+        return QoSProfile(history=LOOP_QOS.history, depth=depth,
+                          reliability=LOOP_QOS.reliability, durability=LOOP_QOS.durability)
     return LOOP_QOS
 
 
@@ -123,8 +122,9 @@ class OossimNode(Node):
         self._diag_pub.publish(msg)
 
 
-def _make_executor(kind: str):
-    if kind == 'events':
+def make_executor(kind: str | None = None):
+    """The executor ``kind`` (default: ``OOSSIM_EXECUTOR``, else events)."""
+    if (kind or os.environ.get('OOSSIM_EXECUTOR', 'events')) == 'events':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
     return rclpy.executors.SingleThreadedExecutor()
@@ -156,7 +156,7 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
             for node in reversed(nodes):
                 node.destroy_node()
             sys.exit(2)
-        ex = _make_executor(executor or os.environ.get('OOSSIM_EXECUTOR', 'events'))
+        ex = make_executor(executor)
         for node in nodes:
             ex.add_node(node)
         profile_dir = os.environ.get('OOSSIM_PROFILE')   # cProfile of the spin loop

@@ -15,7 +15,6 @@ mode's floor).
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import time
@@ -24,14 +23,6 @@ import numpy as np
 
 CHAIN_HOPS = 5
 PING, PONG = 'hop_floor/ping', 'hop_floor/pong'
-
-
-def _executor():
-    import rclpy
-    if os.environ.get('OOSSIM_EXECUTOR', 'events') == 'events':
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    return rclpy.executors.SingleThreadedExecutor()
 
 
 def _pong_node():
@@ -80,10 +71,11 @@ def measure(round_trips: int = 2000, in_process: bool = False) -> dict[str, floa
     """{'hop_p50_us', 'hop_p99_us', 'chain_steps_per_s'} (one hop = half a round trip)."""
     import rclpy
     from rclpy.node import Node
+    from ..nodes.runtime import make_executor
     rclpy.init()
     child = None
     try:
-        ex = _executor()
+        ex = make_executor()
         node = Node('hop_floor_ping')
         ex.add_node(node)
         if in_process:
@@ -107,8 +99,10 @@ def _serve_pong() -> None:
     import signal
 
     import rclpy
+
+    from ..nodes.runtime import make_executor
     rclpy.init()
-    ex = _executor()
+    ex = make_executor()
     ex.add_node(_pong_node())
     stop: list[int] = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
