@@ -178,8 +178,15 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
             if len(nodes) > 1:
                 _drain(ex)                     # their last diagnostics reach the first node
             nodes[0].on_shutdown()
+            # the executor lets go of the nodes before they are destroyed: left to the
+            # interpreter's finalizers it deadlocked a node at exit (event_handler
+            # __exit__, ~1 run in 20 under load)
+            for node in nodes:
+                ex.remove_node(node)
+            ex.shutdown()
             for node in reversed(nodes):
                 node.destroy_node()
+            del ex
         sys.stdout.flush()
         sys.exit(next((n.exit_code for n in nodes if n.exit_code), 0))
     finally:
