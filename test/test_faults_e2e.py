@@ -121,7 +121,9 @@ def test_bad_messages_are_rejected_counted_and_never_integrated(tmp_path, run_si
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and sim[0] < 0.3:     # well past the stamps used
+        # well past the stamps used, and matched by the readers (satellite_dynamics, tdpa,
+        # recorder): a message published before discovery completes is not delivered
+        while time.monotonic() < deadline and (sim[0] < 0.3 or pub.get_subscription_count() < 3):
             ex.spin_once(timeout_sec=0.1)
         bad = [(float('nan'), 'world'), (float('inf'), 'world'), (1e12, 'world'),
                (5.0, 'ft_sensor'), (5.0, 'world')]      # the last: valid, but long past
