@@ -85,6 +85,14 @@ def test_contact_bounce_does_not_gain_energy(contact_run):
     assert np.abs(force - truth).max() < 5.0 + 0.05 * np.abs(truth).max()
 
 
+def test_every_node_final_diagnostics_reach_the_bag(contact_run):
+    """Each node's last counters (published at shutdown) are recorded at the final stamp."""
+    data = read_topics(contact_run.bag)
+    final = sorted(m.status[0].name for _, m, _ in data['/diagnostics']
+                   if stamp_ns(m) == STEPS * 1_000_000)
+    assert final == ['delay_channel', 'ft_sensor', 'robot_plant', 'satellite_dynamics', 'tdpa']
+
+
 def test_lockstep_runs_are_deterministic(run_sim, contact_run):
     """Same scenario and seed: identical data on every topic (raw CDR bytes)."""
     again = run_sim('--duration', str(STEPS / 1000), '--seed', '3', name='again')

@@ -13,6 +13,7 @@ import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -136,6 +137,17 @@ def _drain(ex, seconds: float = 0.2) -> None:
         ex.spin_once(timeout_sec=0.01)
 
 
+def _wait_acked(nodes: list[OossimNode], seconds: float = 0.5) -> None:
+    """Until every reliable subscriber acknowledged what the nodes published (their final
+    diagnostics must reach the recorder before this process exits), at most ``seconds``."""
+    end = time.monotonic() + seconds
+    for node in nodes:
+        for pub in node.publishers:
+            left = end - time.monotonic()
+            if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
+                return
+
+
 def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> None:
     """Create the nodes (one process, one executor), spin until SIGINT/SIGTERM or a node
     sets ``finished``, then shut them down in reverse order (the recorder, created first,
@@ -178,6 +190,7 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
             if len(nodes) > 1:
                 _drain(ex)                     # their last diagnostics reach the first node
             nodes[0].on_shutdown()
+            _wait_acked(nodes)
             # the executor lets go of the nodes before they are destroyed: left to the
             # interpreter's finalizers it deadlocked a node at exit (event_handler
             # __exit__, ~1 run in 20 under load)
