@@ -223,7 +223,7 @@ def test_realtime_timing_section(sims):
     assert tm['mode'] == 'realtime' and tm['nominal_rate_hz'] == pytest.approx(100.0)
     assert 'latency' in tm, r['notes']
     lat = tm['latency']
-    assert lat['samples'] >= 90 and 0.0 < lat['p50_ms'] <= lat['p99_ms'] <= lat['max_ms']
+    assert 0.0 < lat['p50_ms'] <= lat['p99_ms'] <= lat['max_ms']
     # the wall-clock timer can only fall behind: 94-98 Hz measured on an idle 2-core
     # machine, 84-93 Hz with the machine loaded 5-7x over by other jobs
     assert 70.0 <= tm['step_rate_hz'] <= 102.0
@@ -232,6 +232,9 @@ def test_realtime_timing_section(sims):
     # the plant's slightly (the first command's latency shortens its span)
     cmd = tm['rates']['/tdpa/twist']
     assert cmd['messages'] <= tm['rates']['/clock']['messages'] and cmd['mean_hz'] >= 50.0
+    # one latency sample per command; realtime inputs keep only the newest sample, so a
+    # loaded machine skips steps (81 of ~95 once in CI): at least half must get through
+    assert 0.5 * tm['rates']['/clock']['messages'] <= lat['samples'] <= cmd['messages']
     p1, p99 = tm['rates']['/clock']['period_p1_ms'], tm['rates']['/clock']['period_p99_ms']
     assert 0.0 < p1 <= 1000.0 / tm['step_rate_hz'] <= p99
     dl = tm['deadline_misses']
