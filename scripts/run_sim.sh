@@ -67,7 +67,8 @@ start_node() {  # start_node NAME: one node, its own process, log in $work/logs
   pid_of[$name]=$!
 }
 
-# stop PIDS...: SIGINT, then SIGTERM after 5 s, SIGKILL after 10 s if still running
+# stop PIDS...: SIGINT, then SIGTERM after 5 s, SIGKILL after 10 s if still running; a
+# node still alive at 5 s first gets SIGUSR1, which writes its threads' stacks to its log
 stop_pids() {
   local p t
   for p in "$@"; do kill -INT "$p" 2>/dev/null || true; done
@@ -75,7 +76,11 @@ stop_pids() {
     local alive=0
     for p in "$@"; do kill -0 "$p" 2>/dev/null && alive=1; done
     [ $alive = 0 ] && return 0
-    [ "$t" = 50 ] && for p in "$@"; do kill -TERM "$p" 2>/dev/null || true; done
+    if [ "$t" = 50 ]; then
+      for p in "$@"; do kill -0 "$p" 2>/dev/null && kill -USR1 "$p" 2>/dev/null || true; done
+      sleep 0.2
+      for p in "$@"; do kill -TERM "$p" 2>/dev/null || true; done
+    fi
     sleep 0.1
   done
   for p in "$@"; do

@@ -3,6 +3,7 @@ start-up and clean shutdown on SIGINT/SIGTERM."""
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -158,6 +159,7 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
     stop: list[int] = []
     signal.signal(signal.SIGINT, lambda signum, _frame: stop.append(signum))
     signal.signal(signal.SIGTERM, lambda signum, _frame: stop.append(signum))
+    faulthandler.register(signal.SIGUSR1, all_threads=True)   # stack dump of a hung node
     nodes: list[OossimNode] = []
     try:
         try:
