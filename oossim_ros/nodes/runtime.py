@@ -22,7 +22,6 @@ from std_msgs.msg import String
 
 from .. import __version__, topics
 from ..parameters import BOOL, DOUBLE, DOUBLE_ARRAY, INT, NODE_PARAMETERS, ParameterError
-from .exit_timer import ExitTimer
 
 # Lockstep loses a step if a message is lost: reliable, with room for bursts (a slow
 # reader, e.g. the recorder, loses samples only when a writer's history overflows;
@@ -150,13 +149,6 @@ def _wait_acked(nodes: list[OossimNode], seconds: float = 0.5) -> None:
                 return
 
 
-# Releasing the middleware after the work is done: rcl_node_fini can deadlock in Fast DDS
-# (with the GIL held) when several processes leave at once, ~1 run in 80 under load with
-# either executor. After this long the process exits anyway with the run's status; the
-# stacks go to stderr half a second before ("Timeout (0:00:02.5)!").
-TEARDOWN_TIMEOUT_S = 3.0
-
-
 def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> None:
     """Create the nodes (one process, one executor), spin until SIGINT/SIGTERM or a node
     sets ``finished``, then shut them down in reverse order (the recorder, created first,
@@ -201,29 +193,17 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
                 _drain(ex)                     # their last diagnostics reach the first node
             nodes[0].on_shutdown()
             _wait_acked(nodes)
-            code = next((n.exit_code for n in nodes if n.exit_code), 0)
-            if sys.exc_info()[1] is not None:  # the spin loop raised: never exit 0 for it
-                code = 1
-            guard = ExitTimer(TEARDOWN_TIMEOUT_S, code)
-            faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT_S - 0.5)
-            try:
-                # the executor lets go of the nodes before they are destroyed: left to the
-                # interpreter's finalizers it deadlocked a node at exit (event_handler
-                # __exit__, ~1 run in 20 under load)
-                for node in nodes:
-                    ex.remove_node(node)
-                ex.shutdown()
-                for node in reversed(nodes):
-                    node.destroy_node()
-                del ex
-                rclpy.shutdown()
-                rclpy.get_default_context().destroy()   # frees the DDS participant and its shm
-            finally:
-                guard.cancel()
-                faulthandler.cancel_dump_traceback_later()
+            # the executor lets go of the nodes before they are destroyed: left to the
+            # interpreter's finalizers it deadlocked a node at exit (event_handler
+            # __exit__, ~1 run in 20 under load)
+            for node in nodes:
+                ex.remove_node(node)
+            ex.shutdown()
+            for node in reversed(nodes):
+                node.destroy_node()
+            del ex
         sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)          # everything is released: nothing left for the finalizers
+        sys.exit(next((n.exit_code for n in nodes if n.exit_code), 0))
     finally:
         if rclpy.ok():
             rclpy.shutdown()
