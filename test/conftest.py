@@ -1,7 +1,9 @@
 """Shared fixtures: run the real node graph through scripts/run_sim.sh."""
 
+import contextlib
 import itertools
 import os
+import signal
 import subprocess
 from pathlib import Path
 
@@ -17,6 +19,34 @@ def next_domain_id() -> int:
     return 200 + (os.getpid() * 7 + next(_domains)) % 33
 
 
+def start_graph(args, env) -> subprocess.Popen:
+    """scripts/run_sim.sh ARGS in a session of its own (its nodes share its process group)."""
+    return subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_sim.sh'), *map(str, args)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            start_new_session=True)
+
+
+def wait_graph(proc: subprocess.Popen, timeout: float) -> subprocess.CompletedProcess:
+    """Its result; past ``timeout`` it gets SIGINT (run_sim stops its graph), then its
+    process group SIGKILL, and TimeoutExpired is raised: no node outlives its test (an
+    orphaned graph cross-talks with a later run on the same domain)."""
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.communicate(timeout=20)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        raise
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def run_graph(args, env, timeout: float = 240) -> subprocess.CompletedProcess:
+    return wait_graph(start_graph(args, env), timeout)
+
+
 class SimRun:
     def __init__(self, proc: subprocess.CompletedProcess, bag: Path):
         self.proc, self.bag = proc, bag
@@ -28,8 +58,6 @@ def run_sim(tmp_path):
     def run(*args: str, name: str = 'bag', timeout: float = 240) -> SimRun:
         bag = tmp_path / name
         env = dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id()))
-        proc = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_sim.sh'), *args,
-                               '--out', str(bag)], capture_output=True, text=True,
-                              timeout=timeout, env=env)
+        proc = run_graph([*args, '--out', bag], env, timeout)
         return SimRun(proc, bag)
     return run

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT, next_domain_id
+from conftest import ROOT, next_domain_id, run_graph
 from oossim_ros.analysis import contacts, energy, fidelity
 from oossim_ros.analysis.bag_data import read_bag
 from oossim_ros.analysis.report import analyze_bag, compare_table, format_table, to_json
@@ -59,9 +59,7 @@ class Sims:
         env = dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id()))
         t0 = time.monotonic()
         try:
-            p = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_sim.sh'), *RUNS[name],
-                                '--out', str(out)], capture_output=True, text=True,
-                               timeout=240, env=env)
+            p = run_graph([*RUNS[name], '--out', out], env, 240)
             self.elapsed[name] = time.monotonic() - t0
             self.futures[name].set_result((p, out))
         except Exception as exc:  # noqa: BLE001 - reported by the test that needs it

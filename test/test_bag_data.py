@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from bag_io import read_topics, stamp_ns
-from conftest import ROOT, next_domain_id
+from conftest import ROOT, next_domain_id, run_graph
 from oossim_ros.analysis.bag_data import FIXED_LAYOUT, BagError, read_bag
 from oossim_ros.bag_writer import BagWriter
 
@@ -245,9 +245,7 @@ def test_real_graph_bag_equals_rosbags(tmp_path):
     """Every topic of a real run: values/stamps/log times as rosbags decodes them."""
     out = tmp_path / 'graph'
     env = dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id()))
-    proc = subprocess.run(['bash', str(ROOT / 'scripts' / 'run_sim.sh'), '--duration', '0.3',
-                           '--out', str(out)], capture_output=True, text=True, timeout=240,
-                          env=env)
+    proc = run_graph(['--duration', '0.3', '--out', out], env, 240)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == str(out)
     bag = read_bag(out)

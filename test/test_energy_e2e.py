@@ -1,11 +1,10 @@
 """Energy behaviour through the full node graph: a stiff contact behind a 20 ms delay."""
 
 import os
-import subprocess
 
 import pytest
 
-from conftest import ROOT, next_domain_id
+from conftest import next_domain_id, run_graph
 from oossim_ros.tools.bag_metrics import run_metrics
 
 
@@ -16,11 +15,9 @@ def delayed_runs(tmp_path_factory):
     for mode, integrator in (('off', 'euler'), ('standard', 'euler'), ('optimal', 'euler'),
                              ('standard', 'passive')):
         bag = base / f'{mode}-{integrator}'
-        r = subprocess.run(['bash', str(ROOT / 'scripts/run_sim.sh'), '--delay-ms', '20',
-                            '--pc', mode, '--integrator', integrator, '--duration', '1.0',
-                            '--out', str(bag)],
-                           capture_output=True, text=True, timeout=300,
-                           env=dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())))
+        r = run_graph(['--delay-ms', '20', '--pc', mode, '--integrator', integrator,
+                       '--duration', '1.0', '--out', bag],
+                      dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())), 300)
         assert r.returncode == 0, r.stderr
         out[mode if integrator == 'euler' else f'{mode}+{integrator}'] = run_metrics(bag, 1e-3)
     return out
@@ -51,10 +48,8 @@ def test_channel_observer_removes_the_arm_lag_energy(tmp_path):
     metrics = {}
     for observer in ('delay', 'channel'):
         bag = tmp_path / observer
-        r = subprocess.run(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '0.8',
-                            '--set', f'tdpa.observer={observer}', '--out', str(bag)],
-                           capture_output=True, text=True, timeout=300,
-                           env=dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())))
+        r = run_graph(['--duration', '0.8', '--set', f'tdpa.observer={observer}', '--out', bag],
+                      dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())), 300)
         assert r.returncode == 0, r.stderr
         metrics[observer] = run_metrics(bag, 1e-3)
     plain, channel = metrics['delay'], metrics['channel']
@@ -73,10 +68,9 @@ def test_delay_models_through_the_graph(tmp_path):
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
     from bag_io import per_step, read_topics
     bag = tmp_path / 'bag'
-    r = subprocess.run(['bash', str(ROOT / 'scripts/run_sim.sh'), '--delay-ms', '10',
-                        '--jitter-ms', '4', '--loss', '0.1', '--measurement-delay-ms', '3',
-                        '--duration', '0.5', '--out', str(bag)], capture_output=True, text=True,
-                       timeout=300, env=dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())))
+    r = run_graph(['--delay-ms', '10', '--jitter-ms', '4', '--loss', '0.1',
+                   '--measurement-delay-ms', '3', '--duration', '0.5', '--out', bag],
+                  dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())), 300)
     assert r.returncode == 0, r.stderr
     data = read_topics(bag)
 

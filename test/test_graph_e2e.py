@@ -15,13 +15,10 @@ STEPS = 800   # 0.8 s at 1 kHz: approach, contact (~0.22 s), bounce
 def contact_run(tmp_path_factory):
     """One short lockstep contact run shared by the checks below."""
     import os
-    import subprocess
-    from conftest import ROOT, next_domain_id, SimRun
+    from conftest import next_domain_id, run_graph, SimRun
     bag = tmp_path_factory.mktemp('contact') / 'bag'
     env = dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id()))
-    proc = subprocess.run(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', str(STEPS / 1000),
-                           '--seed', '3', '--out', str(bag)], capture_output=True, text=True,
-                          timeout=240, env=env)
+    proc = run_graph(['--duration', STEPS / 1000, '--seed', '3', '--out', bag], env, 240)
     return SimRun(proc, bag)
 
 
@@ -230,3 +227,14 @@ def test_composed_process_gives_the_same_results(run_sim, contact_run):
     assert set(a) == set(b)
     for name in PER_STEP:
         assert per_step(a[name]) == per_step(b[name]), name
+
+
+def test_a_timed_out_run_leaves_no_node_behind():
+    """The harness: a run past its test's timeout is stopped with its whole graph."""
+    import os
+    import subprocess
+    from conftest import next_domain_id, run_graph
+    domain = next_domain_id()
+    with pytest.raises(subprocess.TimeoutExpired):
+        run_graph(['--duration', '600'], dict(os.environ, OOSSIM_DOMAIN_ID=str(domain)), 6)
+    assert processes_in_domain(domain) == []

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import ROOT, next_domain_id
+from conftest import ROOT, next_domain_id, start_graph, wait_graph
 from oossim_ros.analysis.bag_data import read_bag
 from oossim_ros.analysis.sdr import (DURATIONS, SdrInputs, analyze_sdr, compute_sdr,
                                      schedule_duration, sdr_schedule)
@@ -141,14 +141,12 @@ def bags(tmp_path_factory):
     procs = {}
     for name, args in RUNS.items():
         env = dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id()))
-        procs[name] = subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_sim.sh'), *args,
-                                        '--out', str(base / name)], env=env, text=True,
-                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        procs[name] = start_graph([*args, '--out', base / name], env)
     out = {}
     for name, p in procs.items():
-        stdout, stderr = p.communicate(timeout=300)
-        assert p.returncode == 0, f'{name}: {stderr}'
-        out[name] = read_bag(stdout.strip().splitlines()[-1])
+        r = wait_graph(p, 300)
+        assert r.returncode == 0, f'{name}: {r.stderr}'
+        out[name] = read_bag(r.stdout.strip().splitlines()[-1])
     return out
 
 
