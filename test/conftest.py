@@ -20,10 +20,12 @@ def next_domain_id() -> int:
 
 
 def start_graph(args, env) -> subprocess.Popen:
-    """scripts/run_sim.sh ARGS in a session of its own (its nodes share its process group)."""
+    """scripts/run_sim.sh ARGS in a process group of its own, which its nodes share. Not a
+    session of its own: with one the parallel SDR runs lost recorded messages every time
+    (likely the scheduler's per-session autogroup starving the recorders)."""
     return subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_sim.sh'), *map(str, args)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                            start_new_session=True)
+                            process_group=0)
 
 
 def wait_graph(proc: subprocess.Popen, timeout: float) -> subprocess.CompletedProcess:
