@@ -23,6 +23,12 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
+# The recorder's reader history: a recorder starved of CPU falls behind the lockstep loop
+# (which never waits for it); a sample overwritten in a full reader history is lost
+# from the bag. 10 s of 1 kHz steps per topic.
+RECORDER_DEPTH = 10000
+
+
 def qos_dict(q: QoSProfile) -> dict:
     """The QoS in rosbag2's offered_qos_profiles form."""
     return default_qos(history=q.history.name.lower(), depth=q.depth,
@@ -63,7 +69,7 @@ class RecorderNode(OossimNode):
                 message_class(t.type), t.name,
                 lambda data, ch=channel, params=(t is topics.PARAMETERS): self._on_message(
                     ch, data, params),
-                qos_for(t), raw=True))
+                qos_for(t, depth=RECORDER_DEPTH), raw=True))
         self.counters['messages'] = 0
         # chunks also reach the disk while no message arrives
         self.create_timer(p['flush_interval'], self.writer.flush)
