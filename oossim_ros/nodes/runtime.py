@@ -22,6 +22,7 @@ from std_msgs.msg import String
 
 from .. import __version__, topics
 from ..parameters import BOOL, DOUBLE, DOUBLE_ARRAY, INT, NODE_PARAMETERS, ParameterError
+from .exit_timer import ExitTimer
 
 # Lockstep loses a step if a message is lost: reliable, with room for bursts (a slow
 # reader, e.g. the recorder, loses samples only when a writer's history overflows;
@@ -149,6 +150,13 @@ def _wait_acked(nodes: list[OossimNode], seconds: float = 0.5) -> None:
                 return
 
 
+# Releasing the middleware after the work is done: rcl_node_fini can deadlock in Fast DDS
+# with the GIL held (seen ~1 run in 80 with 4 runs in parallel, either executor, and once
+# in a CI run). Past this time a libc timer ends the process with the run's status; the
+# stacks go to stderr half a second before ("Timeout (0:00:02.5)!").
+TEARDOWN_TIMEOUT_S = 3.0
+
+
 def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> None:
     """Create the nodes (one process, one executor), spin until SIGINT/SIGTERM or a node
     sets ``finished``, then shut them down in reverse order (the recorder, created first,
@@ -193,6 +201,13 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
                 _drain(ex)                     # their last diagnostics reach the first node
             nodes[0].on_shutdown()
             _wait_acked(nodes)
+            code = next((n.exit_code for n in nodes if n.exit_code), 0)
+            if sys.exc_info()[1] is not None:  # the spin loop raised: never exit 0 for it
+                code = 1
+            # armed for the rest of the process, finalizers included; a normal exit is
+            # far quicker (never cancelled: nothing after this point may block)
+            ExitTimer(TEARDOWN_TIMEOUT_S, code)
+            faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT_S - 0.5)
             # the executor lets go of the nodes before they are destroyed: left to the
             # interpreter's finalizers it deadlocked a node at exit (event_handler
             # __exit__, ~1 run in 20 under load)
@@ -203,7 +218,7 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
                 node.destroy_node()
             del ex
         sys.stdout.flush()
-        sys.exit(next((n.exit_code for n in nodes if n.exit_code), 0))
+        sys.exit(code)
     finally:
         if rclpy.ok():
             rclpy.shutdown()
