@@ -14,9 +14,11 @@ _domains = itertools.count()
 
 
 def next_domain_id() -> int:
-    """A ROS_DOMAIN_ID of its own for every run: 200-232 (run_sim.sh picks 1-99 by
-    default), pid-based so that parallel test sessions differ."""
-    return 200 + (os.getpid() * 7 + next(_domains)) % 33
+    """A ROS_DOMAIN_ID of its own for every run: 215-232 (run_sim.sh picks 1-99 by
+    default), pid-based so that parallel test sessions differ. Domains 102-214 put Fast
+    DDS's ports (7400 + 250·d + …) inside Linux's ephemeral range 32768-60999, where any
+    socket may already hold them (the ROS 2 documentation's warning)."""
+    return 215 + (os.getpid() * 7 + next(_domains)) % 18
 
 
 def start_graph(args, env) -> subprocess.Popen:
