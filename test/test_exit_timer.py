@@ -1,36 +1,27 @@
-"""ExitTimer ends the process with the chosen status even while the GIL is held."""
+"""arm_exit ends the process with the chosen status even while the GIL is held."""
 
 import subprocess
 import sys
 import time
 
 SCRIPT = '''
-import ctypes, sys, time
-from oossim_ros.nodes.exit_timer import ExitTimer
-timer = ExitTimer(0.3, int(sys.argv[1]))
-assert timer.available
-if sys.argv[2] == 'cancel':
-    timer.cancel()
-    time.sleep(0.8)
-    sys.exit(0)
+import ctypes, sys
+from oossim_ros.nodes.exit_timer import arm_exit
+assert arm_exit(0.3, int(sys.argv[1]))
 ctypes.PyDLL(None).sleep(20)    # a C call that keeps the GIL: no Python thread can run
 sys.exit(99)
 '''
 
 
-def run(code: int, mode: str) -> tuple[int, float]:
+def run(code: int) -> tuple[int, float]:
     t0 = time.monotonic()
-    r = subprocess.run([sys.executable, '-c', SCRIPT, str(code), mode], timeout=30)
+    r = subprocess.run([sys.executable, '-c', SCRIPT, str(code)], timeout=30)
     return r.returncode, time.monotonic() - t0
 
 
 def test_fires_with_its_status_while_the_gil_is_held():
     for code in (0, 7):
-        rc, seconds = run(code, 'hold')
+        rc, seconds = run(code)
         assert rc == code
         assert seconds < 10.0           # well before the 20 s sleep would end
 
-
-def test_cancelled_timer_never_fires():
-    rc, seconds = run(5, 'cancel')
-    assert rc == 0 and seconds >= 0.8

@@ -3,8 +3,7 @@
 Releasing the middleware (rcl_node_fini → Fast DDS participant deletion) can deadlock
 inside C++ with the GIL held, so no Python thread can run to end the process. A POSIX
 timer with ``SIGEV_THREAD`` makes libc start a thread that calls ``_exit(sigev_value)``
-directly: no Python code, no GIL. Linux/glibc only; ``ExitTimer.available`` says if it
-could be armed.
+directly: no Python code, no GIL. Linux/glibc only.
 """
 
 from __future__ import annotations
@@ -33,32 +32,19 @@ class _Itimerspec(ctypes.Structure):
     _fields_ = [('it_interval', _Timespec), ('it_value', _Timespec)]
 
 
-class ExitTimer:
-    """``ExitTimer(seconds, code)``: the process exits with ``code`` after ``seconds``
-    unless ``cancel()`` is called first. Never raises: if the timer cannot be created,
-    ``available`` is False and nothing happens."""
-
-    def __init__(self, seconds: float, code: int):
-        self.available = False
-        self._timer = ctypes.c_void_p()
-        try:
-            libc = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6', use_errno=True)
-            exit_address = ctypes.cast(libc._exit, ctypes.c_void_p).value
-            ev = _Sigevent(sigev_value=code & 0xFF, sigev_notify=SIGEV_THREAD,
-                           sigev_notify_function=exit_address)
-            if libc.timer_create(CLOCK_MONOTONIC, ctypes.byref(ev), ctypes.byref(self._timer)):
-                return
-            whole = int(seconds)
-            spec = _Itimerspec(it_value=_Timespec(whole, int((seconds - whole) * 1e9)))
-            if libc.timer_settime(self._timer, 0, ctypes.byref(spec), None):
-                libc.timer_delete(self._timer)
-                return
-        except (AttributeError, OSError):
-            return
-        self._libc = libc
-        self.available = True
-
-    def cancel(self) -> None:
-        if self.available:
-            self._libc.timer_delete(self._timer)
-            self.available = False
+def arm_exit(seconds: float, code: int) -> bool:
+    """The process exits with ``code`` after ``seconds`` (no way back). Never raises:
+    False if the timer could not be armed."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6', use_errno=True)
+        exit_address = ctypes.cast(libc._exit, ctypes.c_void_p).value
+        ev = _Sigevent(sigev_value=code & 0xFF, sigev_notify=SIGEV_THREAD,
+                       sigev_notify_function=exit_address)
+        timer = ctypes.c_void_p()
+        if libc.timer_create(CLOCK_MONOTONIC, ctypes.byref(ev), ctypes.byref(timer)):
+            return False
+        whole = int(seconds)
+        spec = _Itimerspec(it_value=_Timespec(whole, int((seconds - whole) * 1e9)))
+        return libc.timer_settime(timer, 0, ctypes.byref(spec), None) == 0
+    except (AttributeError, OSError):
+        return False

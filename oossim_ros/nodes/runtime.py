@@ -22,7 +22,7 @@ from std_msgs.msg import String
 
 from .. import __version__, topics
 from ..parameters import BOOL, DOUBLE, DOUBLE_ARRAY, INT, NODE_PARAMETERS, ParameterError
-from .exit_timer import ExitTimer
+from .exit_timer import arm_exit
 
 # Lockstep loses a step if a message is lost: reliable, with room for bursts (a slow
 # reader, e.g. the recorder, loses samples only when a writer's history overflows;
@@ -206,7 +206,7 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
                 code = 1
             # armed for the rest of the process, finalizers included; a normal exit is
             # far quicker (never cancelled: nothing after this point may block)
-            ExitTimer(TEARDOWN_TIMEOUT_S, code)
+            arm_exit(TEARDOWN_TIMEOUT_S, code)
             faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT_S - 0.5)
             # the executor lets go of the nodes before they are destroyed: left to the
             # interpreter's finalizers it deadlocked a node at exit (event_handler
