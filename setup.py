@@ -14,7 +14,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
     ],
-    package_data={PACKAGE: ['models/*.xml']},
+    package_data={PACKAGE: ['nodes/fastdds_profile.xml']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='oossim_ros developers',

@@ -40,6 +40,9 @@ ROBOT_STATUS = Topic('robot/status', 'diagnostic_msgs/msg/DiagnosticStatus', lat
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 DIAGNOSTICS = Topic('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 PARAMETERS = Topic('oossim/parameters', 'std_msgs/msg/String', latched=True)
+# The recorder's matched publishers per topic (YAML {name: count}); the plant starts once
+# the recorder has matched every writer it sees, so the bag has every step. Not recorded.
+RECORDER_MATCHED = Topic('recorder/matched', 'std_msgs/msg/String', latched=True)
 
 # Everything the recorder stores by default.
 ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_ENERGY, SAT_DAMPING, DELAY_TWIST,

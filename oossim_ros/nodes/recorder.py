@@ -9,13 +9,14 @@ import importlib
 import time
 from pathlib import Path
 
+import yaml
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from .. import __version__, topics
 from ..bag_writer import BagWriter, default_qos
-from .runtime import OossimNode, qos_for, run
+from .runtime import WRITER_DEPTH, OossimNode, qos_for, run
 
 
 def message_class(type_name: str):
@@ -27,6 +28,7 @@ def message_class(type_name: str):
 # (which never waits for it); a sample overwritten in a full reader history is lost
 # from the bag. 10 s of 1 kHz steps per topic.
 RECORDER_DEPTH = 10000
+MATCHED_PERIOD_S = 0.02    # how often the matched publishers are checked
 
 
 def qos_dict(q: QoSProfile) -> dict:
@@ -61,18 +63,30 @@ class RecorderNode(OossimNode):
             'package_version': __version__, 'scenario': p['scenario'], 'seed': str(p['seed']),
             'run_parameters': run_params, 'created_unix_ns': str(time.time_ns())})
         self.node_parameters: list[str] = []
-        self._subs = []
+        self._subs: dict[str, object] = {}     # relative topic name -> subscription
         for t in chosen:
             resolved = self.resolve_topic_name(t.name)
-            channel = self.writer.add_topic(resolved, t.type, [qos_dict(qos_for(t))])
-            self._subs.append(self.create_subscription(
+            offered = qos_dict(qos_for(t, WRITER_DEPTH))     # what the nodes' writers offer
+            channel = self.writer.add_topic(resolved, t.type, [offered])
+            self._subs[t.name] = self.create_subscription(
                 message_class(t.type), t.name,
                 lambda data, ch=channel, params=(t is topics.PARAMETERS): self._on_message(
                     ch, data, params),
-                qos_for(t, depth=RECORDER_DEPTH), raw=True))
+                qos_for(t, depth=RECORDER_DEPTH), raw=True)
         self.counters['messages'] = 0
+        self._matched_pub = self.create_publisher(String, topics.RECORDER_MATCHED.name,
+                                                  qos_for(topics.RECORDER_MATCHED))
+        self._matched: dict[str, int] | None = None
+        self.create_timer(MATCHED_PERIOD_S, self._report_matched)
         # chunks also reach the disk while no message arrives
         self.create_timer(p['flush_interval'], self.writer.flush)
+
+    def _report_matched(self):
+        """Publish the matched publishers per topic when they change."""
+        matched = {name: sub.get_publisher_count() for name, sub in self._subs.items()}
+        if matched != self._matched:
+            self._matched = matched
+            self._matched_pub.publish(String(data=yaml.safe_dump(matched)))
 
     def _on_message(self, channel: int, data: bytes, node_parameters: bool):
         now = time.time_ns()

@@ -13,10 +13,13 @@ resumes the run, a safety stop is latched.
 import time
 
 import numpy as np
+import yaml
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+from std_msgs.msg import String
 
 from .. import cdr, rotation, topics
 from ..arm_plant import ArmPlant
@@ -25,8 +28,9 @@ from ..push_schedule import PushSchedule
 from ..safety import SafetyLimits
 from ..twist_transport import com_to_sensor
 from . import messages
-from .runtime import OossimNode, run, qos_for
+from .runtime import WRITER_DEPTH, OossimNode, run, qos_for
 
+_TOPICS = {t.name: t for t in topics.ALL}
 PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup_size',
               'contact_enabled', 'contact_position', 'contact_stiffness', 'contact_damping',
               'initial_position', 'initial_orientation')
@@ -68,18 +72,21 @@ class RobotPlantNode(OossimNode):
         self.counters.update(steps=0, lockstep_retries=0, lockstep_misses=0, held_commands=0,
                              protective_stops=0, resumes=0)
         self.status_pub = self.create_publisher(DiagnosticStatus, topics.ROBOT_STATUS.name,
-                                                qos_for(topics.ROBOT_STATUS))
+                                                qos_for(topics.ROBOT_STATUS, WRITER_DEPTH))
         pubs = {}
         for t, typ in ((topics.CLOCK, Clock), (topics.JOINT_STATES, JointState),
                        (topics.TCP_POSE, PoseStamped), (topics.TCP_TWIST, TwistStamped),
                        (topics.TCP_ACCEL, AccelStamped),
                        (topics.CONTACT_WRENCH, WrenchStamped), (topics.FT_RAW, WrenchStamped)):
-            pubs[t.name] = self.create_publisher(typ, t.name, qos_for(t))
+            pubs[t.name] = self.create_publisher(typ, t.name, qos_for(t, WRITER_DEPTH))
         self.pubs = pubs
         self.latest_cmd: tuple[int, np.ndarray] | None = None
         self.create_subscription(TwistStamped, topics.TDPA_TWIST.name, self._on_command,
                                  self.input_qos(topics.TDPA_TWIST), raw=True)
-        self._wait_for = [n for n in p['wait_for_nodes'].split(',') if n.strip()]
+        self._wait_for = [n.strip() for n in p['wait_for_nodes'].split(',') if n.strip()]
+        self._recorder_matched: dict[str, int] | None = None
+        self.create_subscription(String, topics.RECORDER_MATCHED.name,
+                                 self._on_recorder_matched, qos_for(topics.RECORDER_MATCHED))
         self._startup_deadline = time.monotonic() + p['startup_timeout']
         self._ready_since = None
         self._timer = self.create_timer(0.01, self._on_startup_tick)
@@ -91,19 +98,45 @@ class RobotPlantNode(OossimNode):
             return False
         if not self._wait_for:
             return True
-        # (the recorder may record only some topics: its presence is checked by name)
-        return all(self.count_publishers(t.name) > 0 and self.count_subscribers(t.name) >= n
-                   for t, n in topics.LOOP_CONSUMERS.items())
+        if not all(self.count_publishers(t.name) > 0 and self.count_subscribers(t.name) >= n
+                   for t, n in topics.LOOP_CONSUMERS.items()):
+            return False
+        if 'recorder' not in self._wait_for:
+            return True
+        # the recorder takes no part in lockstep: a writer it has not matched yet would
+        # leave the first steps out of the bag (seen under load: 400-500 steps)
+        return self._recorder_matched is not None and not self._recorder_unmatched()
+
+    def _recorder_unmatched(self) -> list[str]:
+        """Topics with a writer the recorder could match (its type; reliable; and
+        transient_local for a latched topic) that it has not matched yet."""
+        out = []
+        for name, n in (self._recorder_matched or {}).items():
+            topic = _TOPICS.get(name)
+            if topic is None:
+                continue
+            matchable = sum(i.topic_type == topic.type
+                            and i.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                            and (not topic.latched or i.qos_profile.durability ==
+                                 DurabilityPolicy.TRANSIENT_LOCAL)
+                            for i in self.get_publishers_info_by_topic(name))
+            if n < matchable:
+                out.append(name)
+        return sorted(out)
+
+    def _on_recorder_matched(self, msg: String):
+        self._recorder_matched = yaml.safe_load(msg.data) or {}
 
     def _on_startup_tick(self):
         now = time.monotonic()
         if not self._graph_ready():
             self._ready_since = None
             if now > self._startup_deadline:
-                missing = sorted(set(n.strip() for n in self._wait_for) -
-                                 set(self.get_node_names()))
+                missing = sorted(set(self._wait_for) - set(self.get_node_names()))
+                unmatched = self._recorder_unmatched()
                 self.get_logger().error(f'graph incomplete after startup_timeout; '
-                                        f'missing nodes: {missing}')
+                                        f'missing nodes: {missing}; topics the recorder has '
+                                        f'not matched: {unmatched}')
                 self.exit_code, self.finished = 3, True
             return
         if self._ready_since is None:

@@ -8,6 +8,7 @@ import os
 import signal
 import sys
 import time
+from pathlib import Path
 from typing import Callable
 
 import rclpy
@@ -24,19 +25,22 @@ from .. import __version__, topics
 from ..parameters import BOOL, DOUBLE, DOUBLE_ARRAY, INT, NODE_PARAMETERS, ParameterError
 from .exit_timer import arm_exit
 
-# Lockstep loses a step if a message is lost: reliable, with room for bursts (a slow
-# reader, e.g. the recorder, loses samples only when a writer's history overflows;
-# depth 1000 measured no faster or safer than 100 in lockstep).
+# Lockstep loses a step if a message is lost: reliable, with room for bursts (depth 1000
+# measured no faster or safer than 100 for the loop's own readers).
 LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+# A writer's history: what a reader that fell behind (a CPU-starved recorder) can still
+# have re-sent. The loop never waits for the recorder, so with 100 samples a recorder
+# starved for ~1 s lost samples for good; 10 000 covers 10 s of 1 kHz steps.
+WRITER_DEPTH = 10000
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def qos_for(topic: topics.Topic, depth: int = 0) -> QoSProfile:
-    """The topic's QoS; ``depth`` > 0 overrides the loop history depth (inputs)."""
+    """The topic's QoS; ``depth`` > 0 overrides the loop history depth (inputs, writers)."""
     if topic.latched:
         return LATCHED_QOS
     if depth and depth != LOOP_QOS.depth:
@@ -70,7 +74,7 @@ class OossimNode(Node):
             {'node': self.get_fully_qualified_name(), 'package_version': __version__,
              'parameters': self.p}, sort_keys=False)))
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
-                                               LOOP_QOS)
+                                               qos_for(topics.DIAGNOSTICS, WRITER_DEPTH))
         self._last_diag_ns: int | None = None
 
     def input_qos(self, topic: topics.Topic) -> QoSProfile:
@@ -139,15 +143,37 @@ def _drain(ex, seconds: float = 0.2) -> None:
         ex.spin_once(timeout_sec=0.01)
 
 
-def _wait_acked(nodes: list[OossimNode], seconds: float = 0.5) -> None:
-    """Until every reliable subscriber acknowledged what the nodes published (their final
-    diagnostics must reach the recorder before this process exits), at most ``seconds``."""
+# Fast DDS profile with a 50 ms writer heartbeat (see the file); Fast DDS reads it when
+# the first participant is created.
+FASTDDS_PROFILE = Path(__file__).with_name('fastdds_profile.xml')
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def use_fastdds_profile() -> None:
+    """Point Fast DDS at the package's profile unless the user named one."""
+    if not any(os.environ.get(v) for v in PROFILE_VARIABLES):
+        os.environ[PROFILE_VARIABLES[0]] = str(FASTDDS_PROFILE)
+
+
+# At exit: a sample a reader missed is re-sent after the writer's next heartbeat (50 ms
+# with the profile, 3 s without). Normally all is acknowledged within ~0.06 s.
+ACK_TIMEOUT_S = 2.0
+
+
+def _wait_acked(nodes: list[OossimNode], seconds: float = ACK_TIMEOUT_S) -> bool:
+    """Until every reliable subscriber acknowledged what the nodes published (their last
+    samples and final diagnostics must reach the recorder before this process exits), at
+    most ``seconds``; False (and a warning) if some were not."""
     end = time.monotonic() + seconds
     for node in nodes:
         for pub in node.publishers:
             left = end - time.monotonic()
             if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
-                return
+                print(f'[{nodes[-1].get_name()}] warning: {pub.topic_name} not acknowledged '
+                      f'by every subscriber within {seconds:g} s; the bag may lack its last '
+                      'samples', file=sys.stderr, flush=True)
+                return False
+    return True
 
 
 # Releasing the middleware after the work is done: rcl_node_fini can deadlock in Fast DDS
@@ -163,6 +189,7 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
     closes last) and exit with the first non-zero ``exit_code``. A parameter error exits 2
     with a message naming it. ``OOSSIM_EXECUTOR=events|single`` picks the executor;
     ``OOSSIM_PROFILE=DIR`` writes a cProfile of the spin loop to DIR/<last node>.prof."""
+    use_fastdds_profile()
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop: list[int] = []
     signal.signal(signal.SIGINT, lambda signum, _frame: stop.append(signum))

@@ -11,7 +11,7 @@ import numpy as np
 from .. import cdr, topics
 from ..stamp_sync import StampSync
 from . import messages
-from .runtime import OossimNode, qos_for
+from .runtime import WRITER_DEPTH, OossimNode, qos_for
 
 Outputs = list[tuple[Any, Any]]   # (publisher, message) pairs of one step
 
@@ -71,7 +71,7 @@ class StepNode(OossimNode):
                                  raw=True)
 
     def output(self, topic: topics.Topic, msg_type):
-        return self.create_publisher(msg_type, topic.name, qos_for(topic))
+        return self.create_publisher(msg_type, topic.name, qos_for(topic, WRITER_DEPTH))
 
     def compute(self, stamp_ns: int, values: dict[str, Any]) -> Outputs:
         raise NotImplementedError
