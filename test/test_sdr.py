@@ -69,6 +69,23 @@ def test_ideal_plant_gives_sdr_one_everywhere():
         np.testing.assert_allclose(e.sigma, 1.0, atol=1e-10)
 
 
+def test_a_pulse_with_a_sample_missing_is_skipped_and_named():
+    """A lost sample (NaN row on the grid) of v1 at one pulse's start, of the wrench
+    inside another: both pulses are left out, each with the series it lacks; the rest
+    are exact."""
+    inp = ideal_inputs()
+    k0 = int(round(inp.pulses[0][0] / T))
+    inp.sat_twist[k0] = np.nan
+    start, eps, _ = inp.pulses[3]
+    inp.wrench[int(round((start + eps / 2) / T))] = np.nan
+    res = compute_sdr(inp)
+    assert [p.index for p in res.pulses] == [i for i in range(18) if i not in (0, 3)]
+    assert [(i, why.split(' at ')[0]) for i, _, why in res.skipped] == [
+        (0, 'no sample of satellite/twist'), (3, 'no sample of robot/contact_wrench')]
+    assert all(p.sdr_robot == pytest.approx(1.0, abs=1e-12) for p in res.pulses)
+    assert 'pulse 0 (t = ' in res.table() and res.to_json()['skipped'][1]['index'] == 3
+
+
 def test_halved_y_response_gives_sdr_two_and_a_flat_ellipsoid():
     res = compute_sdr(ideal_inputs(linear_scale=(1.0, 0.5, 1.0)))
     for p in res.pulses:
@@ -162,6 +179,7 @@ def by_duration(res, eps: float, kind: str | None = None) -> list:
 
 def test_zero_delay_satellite_renders_the_ideal_impulse(results):
     res = results['zero']
+    assert not res.skipped, res.skipped       # a lossy bag: which samples are missing
     assert len(res.pulses) == 18
     for p in res.pulses:   # euler: Δv1 = T·M⁻¹·Σ F_measured; FT noise 0.01 N, 0.001 N·m
         assert abs(p.sdr_satellite - 1.0) < 1e-3, (p.duration, p.kind, p.axis,

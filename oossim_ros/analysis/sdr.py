@@ -170,6 +170,7 @@ class SdrResult:
     pulses: list[PulseResult]
     ellipsoids: list[Ellipsoid]
     meta: dict[str, Any] = field(default_factory=dict)
+    skipped: list[tuple[int, float, str]] = field(default_factory=list)  # (index, start, why)
 
     def durations(self) -> list[float]:
         return sorted({p.duration for p in self.pulses})
@@ -197,6 +198,8 @@ class SdrResult:
                          f'| {pn:.4g} | {np.linalg.norm(p.ideal):.4g} {unit} '
                          f'| {float(p.robot @ u):.4g} | {p.sdr_robot:.3f} '
                          f'| {p.sdr_satellite:.6f} |')
+        for i, t0, why in self.skipped:
+            lines.append(f'\npulse {i} (t = {t0:g} s) skipped: {why}')
         if self.ellipsoids:
             lines += ['', 'Deformation ellipsoid of the robot (A = measured Δ per unit ideal Δ; '
                       'principal SDR = 1/σ along U):', '',
@@ -224,6 +227,7 @@ class SdrResult:
                         'sdr_robot': _finite(p.sdr_robot),
                         'sdr_satellite': _finite(p.sdr_satellite), 'samples': list(p.samples)}
                        for p in self.pulses],
+            'skipped': [{'index': i, 'start': t0, 'reason': why} for i, t0, why in self.skipped],
             'ellipsoids': [{'duration': e.duration, 'kind': e.kind, 'matrix': e.matrix.tolist(),
                             'sigma': vec(e.sigma), 'sdr': [_finite(s) for s in e.sdr],
                             'axes': e.axes.T.tolist()} for e in self.ellipsoids],
@@ -310,13 +314,19 @@ def compute_sdr(inp: SdrInputs) -> SdrResult:
     T = inp.period
     n = len(inp.wrench)
     results: list[PulseResult] = []
+    skipped: list[tuple[int, float, str]] = []
     for i, (t0, eps, w) in enumerate(inp.pulses):
         k0 = int(math.floor(t0 / T + 1e-9))
         ke = int(math.ceil((t0 + eps) / T - 1e-9))
         km = ke + 1 + inp.settle_steps
         if km >= n:
             continue
-        impulse = T * np.nansum(inp.wrench[k0 + 1:ke + 1], axis=0)
+        missing = _missing(inp, k0, ke, km)
+        if missing:
+            skipped.append((i, float(t0), f"no sample of {', '.join(missing)} at a step "
+                            f"it needs ({k0}-{km})"))
+            continue
+        impulse = T * np.sum(inp.wrench[k0 + 1:ke + 1], axis=0)
         force = bool(np.any(w[:3]))
         kind = 'force' if force else 'torque'
         part = slice(0, 3) if force else slice(3, 6)
@@ -345,7 +355,15 @@ def compute_sdr(inp: SdrInputs) -> SdrResult:
                     u[:, j] = -u[:, j]
             ellipsoids.append(Ellipsoid(eps, kind, a, s, u))
     return SdrResult(results, ellipsoids, dict(inp.meta, period=T,
-                                               settle_steps=inp.settle_steps))
+                                               settle_steps=inp.settle_steps), skipped)
+
+
+def _missing(inp: SdrInputs, k0: int, ke: int, km: int) -> list[str]:
+    """The series a pulse needs that lack a sample (a lossy bag): never integrated."""
+    need = {'robot/contact_wrench': inp.wrench[k0 + 1:ke + 1],
+            'satellite/twist': inp.sat_twist[[k0, ke]], 'satellite/pose': inp.sat_quat[[k0]],
+            'robot/tcp_twist': inp.tcp_twist[[k0, km]], 'robot/tcp_pose': inp.tcp_quat[[k0, km]]}
+    return [name for name, rows in need.items() if not np.all(np.isfinite(rows))]
 
 
 # --- from a bag -------------------------------------------------------------------------
