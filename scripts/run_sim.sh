@@ -46,7 +46,7 @@ python -m oossim_ros.tools.prepare_run --config-dir "$OOSSIM_ROOT/config" \
   || { rm -rf "$work"; exit 2; }
 
 run_epoch=$(( $(date +%s) - 1 ))   # shared-memory files from here on are this run's
-export ROS_DOMAIN_ID="${OOSSIM_DOMAIN_ID:-$(( (RANDOM % 99) + 1 ))}"   # tests use 100-199
+export ROS_DOMAIN_ID="${OOSSIM_DOMAIN_ID:-$(( (RANDOM % 99) + 1 ))}"   # tests use 215-232
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export RCUTILS_COLORIZED_OUTPUT=0
 mkdir -p "$work/logs"
