@@ -108,11 +108,12 @@ def test_writers_the_recorder_cannot_match_do_not_hold_the_start(tmp_path):
     not wait for the recorder to match them, and the run's own data is complete."""
     import rclpy
     from geometry_msgs.msg import TwistStamped
+    from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
     from conftest import start_graph, wait_graph
-    from oossim_ros.nodes.runtime import LOOP_QOS
+    from oossim_ros import topics
+    from oossim_ros.nodes.runtime import qos_for
     domain = next_domain_id()
     bag = tmp_path / 'bag'
     ctx = rclpy.Context()
@@ -123,7 +124,10 @@ def test_writers_the_recorder_cannot_match_do_not_hold_the_start(tmp_path):
         node.create_publisher(TwistStamped, 'satellite/twist',
                               QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         node.create_publisher(String, 'tdpa/energy', 10)
-        node.create_subscription(Clock, '/clock', started.append, LOOP_QOS)
+        # the plant's latched status ('running' at step 0) arrives even if this node
+        # discovers the graph only after the start
+        node.create_subscription(DiagnosticStatus, topics.ROBOT_STATUS.name, started.append,
+                                 qos_for(topics.ROBOT_STATUS))
         proc = start_graph(['--duration', '0.5', '--out', bag, '--set',
                             'robot_plant.startup_timeout=20'],
                            dict(os.environ, OOSSIM_DOMAIN_ID=str(domain)))
