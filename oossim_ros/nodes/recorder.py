@@ -16,7 +16,7 @@ from std_msgs.msg import String
 
 from .. import __version__, topics
 from ..bag_writer import BagWriter, default_qos
-from .runtime import WRITER_DEPTH, OossimNode, qos_for, run
+from .runtime import OossimNode, qos_for, run, writer_qos
 
 
 def message_class(type_name: str):
@@ -66,7 +66,7 @@ class RecorderNode(OossimNode):
         self._subs: dict[str, object] = {}     # relative topic name -> subscription
         for t in chosen:
             resolved = self.resolve_topic_name(t.name)
-            offered = qos_dict(qos_for(t, WRITER_DEPTH))     # what the nodes' writers offer
+            offered = qos_dict(writer_qos(t))     # what the nodes' writers offer
             channel = self.writer.add_topic(resolved, t.type, [offered])
             self._subs[t.name] = self.create_subscription(
                 message_class(t.type), t.name,

@@ -28,7 +28,7 @@ from ..push_schedule import PushSchedule
 from ..safety import SafetyLimits
 from ..twist_transport import com_to_sensor
 from . import messages
-from .runtime import WRITER_DEPTH, OossimNode, run, qos_for
+from .runtime import OossimNode, qos_for, run, writer_qos
 
 _TOPICS = {t.name: t for t in topics.ALL}
 PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup_size',
@@ -72,13 +72,13 @@ class RobotPlantNode(OossimNode):
         self.counters.update(steps=0, lockstep_retries=0, lockstep_misses=0, held_commands=0,
                              protective_stops=0, resumes=0)
         self.status_pub = self.create_publisher(DiagnosticStatus, topics.ROBOT_STATUS.name,
-                                                qos_for(topics.ROBOT_STATUS, WRITER_DEPTH))
+                                                writer_qos(topics.ROBOT_STATUS))
         pubs = {}
         for t, typ in ((topics.CLOCK, Clock), (topics.JOINT_STATES, JointState),
                        (topics.TCP_POSE, PoseStamped), (topics.TCP_TWIST, TwistStamped),
                        (topics.TCP_ACCEL, AccelStamped),
                        (topics.CONTACT_WRENCH, WrenchStamped), (topics.FT_RAW, WrenchStamped)):
-            pubs[t.name] = self.create_publisher(typ, t.name, qos_for(t, WRITER_DEPTH))
+            pubs[t.name] = self.create_publisher(typ, t.name, writer_qos(t))
         self.pubs = pubs
         self.latest_cmd: tuple[int, np.ndarray] | None = None
         self.create_subscription(TwistStamped, topics.TDPA_TWIST.name, self._on_command,
@@ -94,7 +94,7 @@ class RobotPlantNode(OossimNode):
     # --- start-up -----------------------------------------------------------------
     def _graph_ready(self) -> bool:
         names = set(self.get_node_names())
-        if any(n.strip() not in names for n in self._wait_for):
+        if any(n not in names for n in self._wait_for):
             return False
         if not self._wait_for:
             return True

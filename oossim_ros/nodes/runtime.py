@@ -40,13 +40,18 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
 
 
 def qos_for(topic: topics.Topic, depth: int = 0) -> QoSProfile:
-    """The topic's QoS; ``depth`` > 0 overrides the loop history depth (inputs, writers)."""
+    """The topic's QoS; ``depth`` > 0 overrides the loop history depth (inputs)."""
     if topic.latched:
         return LATCHED_QOS
     if depth and depth != LOOP_QOS.depth:
         return QoSProfile(history=LOOP_QOS.history, depth=depth,
                           reliability=LOOP_QOS.reliability, durability=LOOP_QOS.durability)
     return LOOP_QOS
+
+
+def writer_qos(topic: topics.Topic) -> QoSProfile:
+    """The QoS the nodes publish the topic with (history ``WRITER_DEPTH``)."""
+    return qos_for(topic, WRITER_DEPTH)
 
 
 def _descriptor(spec) -> ParameterDescriptor:
@@ -74,7 +79,7 @@ class OossimNode(Node):
             {'node': self.get_fully_qualified_name(), 'package_version': __version__,
              'parameters': self.p}, sort_keys=False)))
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
-                                               qos_for(topics.DIAGNOSTICS, WRITER_DEPTH))
+                                               writer_qos(topics.DIAGNOSTICS))
         self._last_diag_ns: int | None = None
 
     def input_qos(self, topic: topics.Topic) -> QoSProfile:
@@ -160,10 +165,10 @@ def use_fastdds_profile() -> None:
 ACK_TIMEOUT_S = 2.0
 
 
-def _wait_acked(nodes: list[OossimNode], seconds: float = ACK_TIMEOUT_S) -> bool:
+def _wait_acked(nodes: list[OossimNode], seconds: float = ACK_TIMEOUT_S) -> None:
     """Until every reliable subscriber acknowledged what the nodes published (their last
     samples and final diagnostics must reach the recorder before this process exits), at
-    most ``seconds``; False (and a warning) if some were not."""
+    most ``seconds``; a warning if some were not."""
     end = time.monotonic() + seconds
     for node in nodes:
         for pub in node.publishers:
@@ -172,8 +177,7 @@ def _wait_acked(nodes: list[OossimNode], seconds: float = ACK_TIMEOUT_S) -> bool
                 print(f'[{nodes[-1].get_name()}] warning: {pub.topic_name} not acknowledged '
                       f'by every subscriber within {seconds:g} s; the bag may lack its last '
                       'samples', file=sys.stderr, flush=True)
-                return False
-    return True
+                return
 
 
 # Releasing the middleware after the work is done: rcl_node_fini can deadlock in Fast DDS

@@ -11,7 +11,7 @@ import numpy as np
 from .. import cdr, topics
 from ..stamp_sync import StampSync
 from . import messages
-from .runtime import WRITER_DEPTH, OossimNode, qos_for
+from .runtime import OossimNode, writer_qos
 
 Outputs = list[tuple[Any, Any]]   # (publisher, message) pairs of one step
 
@@ -71,7 +71,7 @@ class StepNode(OossimNode):
                                  raw=True)
 
     def output(self, topic: topics.Topic, msg_type):
-        return self.create_publisher(msg_type, topic.name, qos_for(topic, WRITER_DEPTH))
+        return self.create_publisher(msg_type, topic.name, writer_qos(topic))
 
     def compute(self, stamp_ns: int, values: dict[str, Any]) -> Outputs:
         raise NotImplementedError
