@@ -104,43 +104,34 @@ def test_every_node_exits_with_everything_acknowledged(short_run):
 
 
 def test_writers_the_recorder_cannot_match_do_not_hold_the_start(tmp_path):
-    """A best-effort writer and one of another type on recorded topics: the plant does
-    not wait for the recorder to match them, and the run's own data is complete."""
+    """A best-effort writer and one of another type on recorded topics, there before the
+    graph starts and through the whole run: the plant does not wait for the recorder to
+    match them (it would stop at startup_timeout, exit 3), and the run's data is
+    complete."""
     import rclpy
     from geometry_msgs.msg import TwistStamped
-    from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
     from conftest import start_graph, wait_graph
-    from oossim_ros import topics
-    from oossim_ros.nodes.runtime import qos_for
+    from oossim_ros.tools import shm_clean
     domain = next_domain_id()
     bag = tmp_path / 'bag'
+    since = time.time() - 1
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
-    started = []
     try:
         node = rclpy.create_node('foreign', context=ctx)
         node.create_publisher(TwistStamped, 'satellite/twist',
                               QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         node.create_publisher(String, 'tdpa/energy', 10)
-        # the plant's latched status ('running' at step 0) arrives even if this node
-        # discovers the graph only after the start
-        node.create_subscription(DiagnosticStatus, topics.ROBOT_STATUS.name, started.append,
-                                 qos_for(topics.ROBOT_STATUS))
-        proc = start_graph(['--duration', '0.5', '--out', bag, '--set',
-                            'robot_plant.startup_timeout=20'],
-                           dict(os.environ, OOSSIM_DOMAIN_ID=str(domain)))
-        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        end = time.monotonic() + 60
-        while not started and time.monotonic() < end and proc.poll() is None:
-            ex.spin_once(timeout_sec=0.05)
-        node.destroy_node()      # leaves before the graph does (no shm files left behind)
+        r = wait_graph(start_graph(['--duration', '0.5', '--out', bag, '--set',
+                                    'robot_plant.startup_timeout=20'],
+                                   dict(os.environ, OOSSIM_DOMAIN_ID=str(domain))), 120)
+        node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
-    r = wait_graph(proc, 120)
-    assert started, 'the plant never started'
+        # the graph's port files this participant still held when the graph exited
+        shm_clean.clean(since)
     assert r.returncode == 0, r.stderr
     data = read_topics(bag)
     assert len(data['/satellite/twist']) >= 501 and len(data['/robot/tcp_pose']) >= 501
