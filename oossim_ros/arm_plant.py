@@ -677,6 +677,13 @@ class ArmPlant(Plant):
 
     def step(self, cmd_twist6: Sequence[float]) -> None:
         """Advance one control period T with the command twist of S held."""
+        self.command(cmd_twist6)
+        self.advance()
+
+    def command(self, cmd_twist6: Sequence[float]) -> None:
+        """The controller takes the command twist of S for its next period: set-point, IK
+        step, joint target into the latency FIFO (the servos get it ``latency_periods``
+        advances later). Depends on the commands only, never on the measured state."""
         cmd = _twist(cmd_twist6, 'cmd_twist6')
         T = self.control_period
         p_d = self._p_d + cmd[:3] * T
@@ -690,7 +697,11 @@ class ArmPlant(Plant):
         if not exact:                      # the set-point follows what is achievable
             p_d, r_d = self._fk(q_new)
         self._p_d, self._r_d, self._q_t = p_d, r_d, q_new
-        q_s, qd_s = self.fifo.push((q_old, (q_new - q_old) / T))
+        self.fifo.append((q_old, (q_new - q_old) / T))
+
+    def advance(self) -> None:
+        """Run the servos and physics for one period on the oldest FIFO target."""
+        q_s, qd_s = self.fifo.pop()
         self._servo_period(q_s, qd_s)
 
     def step_joints(self, q_target: Sequence[float], qd_target: Sequence[float] | None = None

@@ -56,6 +56,7 @@ import mujoco
 import numpy as np
 
 from . import rotation
+from .dc_motor import LatencyFifo
 from .plant import Payload, Plant
 from .plant import check_number as _number
 from .plant import check_inertia
@@ -87,6 +88,7 @@ DEFAULTS: dict[str, Any] = dict(
     servo_kd_rot=8e3,              # N·m·s/rad
     initial_position=(0.0, 0.0, 1.5),        # m, S origin in world
     initial_orientation=(1.0, 0.0, 0.0, 0.0),  # S attitude, w, x, y, z
+    latency_periods=0,             # command latency of the controller, periods
 )
 
 _MJCF = """<mujoco model="oossim_carrier">
@@ -241,6 +243,11 @@ class CarrierPlant(Plant):
         self._hold()
         self._check_servo_stability()
         self._k = 0
+        lat = p['latency_periods']
+        if isinstance(lat, bool) or not isinstance(lat, (int, np.integer)) or not 0 <= lat <= 1000:
+            raise ValueError(f'parameter latency_periods={lat!r} must be an integer in [0, 1000]')
+        self.latency_periods = int(lat)
+        self._commands = LatencyFifo(self.latency_periods, np.zeros(6))
         self._p_d = pos0.copy()
         self._q_d = quat0.copy()            # setpoint attitude of S (w, x, y, z)
         self._ang_d = np.zeros(3)           # last hinge setpoint (for unwrapping)
@@ -300,6 +307,7 @@ class CarrierPlant(Plant):
         self._p_d = d.qpos[:3].copy()
         self._hold()
         self._q_d = rotation.from_matrix(self._sensor_matrix())
+        self._commands.fill(twist.copy())      # steady motion: the pending commands too
 
     def _hold(self) -> None:
         """Forward the current state with the servo force of zero tracking error."""
@@ -316,9 +324,13 @@ class CarrierPlant(Plant):
         self.data.ctrl[:] = q_d + self._kd / self._kp * self._joint_rates(ang, cmd)
         self.data.qfrc_applied[:] = self.data.qfrc_bias    # gravity + Coriolis compensation
 
-    def step(self, cmd_twist6: Sequence[float]) -> None:
-        """Advance one control period T with the command twist held."""
-        cmd = self._twist(cmd_twist6, 'cmd_twist6')
+    def command(self, cmd_twist6: Sequence[float]) -> None:
+        """The command twist of the next period, applied ``latency_periods`` advances later."""
+        self._commands.append(self._twist(cmd_twist6, 'cmd_twist6'))
+
+    def advance(self) -> None:
+        """Advance one control period T with the oldest pending command twist held."""
+        cmd = self._commands.pop()
         m, d, h = self.model, self.data, self._h
         v, w = cmd[:3], cmd[3:]
         q_end = rotation.multiply(rotation.exp(w * self.control_period), self._q_d)

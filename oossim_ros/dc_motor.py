@@ -263,10 +263,22 @@ class LatencyFifo:
         self._q = deque(items)
 
     def push(self, item: Any) -> Any:
-        if self.periods == 0:
-            return item
+        """Append ``item`` and take the oldest (``item`` itself with 0 periods)."""
         self._q.append(item)
         return self._q.popleft()
+
+    def append(self, item: Any) -> None:
+        """Put the next item in (its period's output is taken later with ``pop``)."""
+        self._q.append(item)
+
+    def pop(self) -> Any:
+        """The oldest item; RuntimeError if none is pending (taken before it went in)."""
+        if not self._q:
+            raise RuntimeError('latency FIFO is empty: a period advanced before its item')
+        return self._q.popleft()
+
+    def __len__(self) -> int:
+        return len(self._q)
 
     def pending(self) -> list:
         return list(self._q)

@@ -218,6 +218,11 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _i('arm_latency_periods', 3, "arm: the robot controller's interpolation latency",
            0, 100),
         _d('arm_servo_bandwidth', 10.0, 'arm: joint position-loop bandwidth', 0.1, 200, 'Hz'),
+        _i('carrier_latency_periods', 0, "carrier: the controller's command latency (0: the "
+           'near-ideal carrier of the known-answer tests)', 0, 100),
+        _i('pipeline_depth', -1, 'lockstep: steps the plant may run ahead of the commands, at '
+           'most the latency periods L of the plant (-1: L; 0: sequential); the data are '
+           'identical at every depth', -1, 100),
         _s('timing', 'lockstep', 'lockstep: step when the command arrives (sim time); '
            'realtime: wall-clock timer, last command held', ['lockstep', 'realtime']),
         _d('duration', 2.0, 'simulated duration of the run; 0 runs until stopped', 0, 1e6, 's'),
@@ -226,6 +231,8 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            1e-3, 60, 's'),
         _i('lockstep_max_retries', 4, 're-sends of a step before advancing with the held command',
            0, 1000),
+        _i('realtime_max_catchup', 10, 'realtime: most due steps one late tick runs; beyond, '
+           'the rest are skipped and counted (an overrun) and the clock moves on', 1, 10000),
         _d('watchdog_timeout', 1.0, 'wall time without a valid command (once the run is going) '
            'before the protective stop', 0.01, 600, 's'),
         _d('max_speed', 0.5, 'safety limit: commanded mock-up speed', 0.0, 100, 'm/s'),

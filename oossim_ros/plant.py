@@ -45,9 +45,21 @@ class Plant(ABC):
     def set_velocity(self, twist: np.ndarray) -> None:
         """Make the mock-up move at ``twist`` now (joint and setpoint velocities)."""
 
-    @abstractmethod
+    latency_periods: int   # L: a command reaches the servos L advances after command()
+
     def step(self, cmd_twist: np.ndarray) -> None:
         """Advance T, servoing to the setpoint integrated from ``cmd_twist`` (held)."""
+        self.command(cmd_twist)
+        self.advance()
+
+    @abstractmethod
+    def command(self, cmd_twist: np.ndarray) -> None:
+        """The controller takes the command of its next period (applied L advances later)."""
+
+    @abstractmethod
+    def advance(self) -> None:
+        """Advance one period T on the oldest pending command (L + commands − advances of
+        them are pending; RuntimeError if none)."""
 
     @abstractmethod
     def joint_positions(self) -> np.ndarray:
