@@ -187,7 +187,13 @@ class RobotPlantNode(OossimNode):
         self._publish_status(k)
 
     def log(self, level: str, text: str) -> None:
-        getattr(self.get_logger(), level)(text)
+        logger = self.get_logger()      # (rclpy binds a severity to each call site)
+        if level == 'error':
+            logger.error(text)
+        elif level == 'warning':
+            logger.warning(text)
+        else:
+            logger.info(text)
 
     # --- I/O --------------------------------------------------------------------------
     def _publish_status(self, k: int):
