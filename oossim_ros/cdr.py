@@ -71,6 +71,14 @@ def decode_stamped(data: bytes, n_values: int) -> Stamped:
                    np.array(fields[4:], dtype=float))
 
 
+def stamp_of(data: bytes) -> int:
+    """The stamp (ns) of a message that starts with a header or a time (Clock)."""
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
+        raise CdrError('not a CDR message with a stamp')
+    sec, nsec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+    return sec * _NS + nsec
+
+
 def encode_clock(stamp_ns: int) -> bytes:
     """rosgraph_msgs/Clock."""
     sec, nsec = divmod(int(stamp_ns), _NS)

@@ -258,9 +258,22 @@ def test_stamp_sync_matches_exact_stamps_and_flags_repeats():
     assert s.add('a', 2, 'a2') == []
     assert s.add('b', 2, 'b2') == [(2, {'a': 'a2', 'b': 'b2'})]
     assert s.stale == 1                 # step 1 can never complete now
-    assert s.add('b', 2, 'b2') == [(2, {})]
+    assert s.add('b', 2, 'b2') == []    # one input again: not a re-sent step
     assert s.duplicates == 1
+    assert s.add('a', 2, 'a2') == [(2, {})]   # every input of step 2 again: answer it once
     assert s.add('a', 1, 'late') == [] and s.stale == 2
+    assert s.add('a', 3, 'a3') == [] and s.add('b', 3, 'b3') == [(3, {'a': 'a3', 'b': 'b3'})]
+    assert s.add('b', 2, 'b2') == [] and s.add('a', 2, 'a2') == [(2, {})]  # older, still answered
+
+
+def test_stamp_sync_forgets_repeats_of_steps_long_gone():
+    from oossim_ros.stamp_sync import REMEMBERED
+    s = StampSync(('a',))
+    for k in range(REMEMBERED + 5):
+        assert s.add('a', k, k) == [(k, {'a': k})]
+    assert s.add('a', 2, 2) == []          # beyond what a node keeps: only counted
+    assert s.add('a', 10, 10) == [(10, {})]
+    assert s.stale == 2
 
 
 def test_rotation_helpers():

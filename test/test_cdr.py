@@ -96,3 +96,15 @@ def test_clock_and_joint_state_match_rclpy():
         assert back.header.frame_id == 'world' and back.header.stamp.sec == 12
         assert list(back.name) == names and list(back.position) == list(js.position)
         assert list(back.velocity) == list(js.velocity) and len(back.effort) == 0
+
+
+def test_stamp_of_reads_headers_and_clocks():
+    c = Clock()
+    c.clock.sec, c.clock.nanosec = divmod(STAMP, 1_000_000_000)
+    assert cdr.stamp_of(serialize_message(c)) == STAMP
+    js = JointState()
+    js.header.stamp.sec, js.header.stamp.nanosec = 7, 5
+    assert cdr.stamp_of(serialize_message(js)) == 7_000_000_005
+    assert cdr.stamp_of(cdr.encode_stamped(STAMP, 'world', [1.0] * 6)) == STAMP
+    with pytest.raises(cdr.CdrError):
+        cdr.stamp_of(b'\x00\x01\x00\x00\x01')

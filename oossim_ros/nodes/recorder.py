@@ -14,7 +14,7 @@ from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
-from .. import __version__, topics
+from .. import __version__, cdr, topics
 from ..bag_writer import BagWriter, default_qos
 from .runtime import OossimNode, qos_for, run, writer_qos
 
@@ -64,16 +64,23 @@ class RecorderNode(OossimNode):
             'run_parameters': run_params, 'created_unix_ns': str(time.time_ns())})
         self.node_parameters: list[str] = []
         self._subs: dict[str, object] = {}     # relative topic name -> subscription
+        per_step = {x.name for x in topics.PER_STEP} | {topics.DELAY_WRENCH.name}
+        self._last_stamp: dict[int, int] = {}  # per-step channel -> newest stamp recorded
         for t in chosen:
             resolved = self.resolve_topic_name(t.name)
             offered = qos_dict(writer_qos(t))     # what the nodes' writers offer
             channel = self.writer.add_topic(resolved, t.type, [offered])
+            if t is topics.PARAMETERS:
+                callback = lambda data, ch=channel: self._on_parameters(ch, data)  # noqa: E731
+            elif t.name in per_step:
+                self._last_stamp[channel] = -1
+                callback = lambda data, ch=channel: self._on_step_message(ch, data)  # noqa: E731
+            else:
+                callback = lambda data, ch=channel: self._write(ch, data)  # noqa: E731
             self._subs[t.name] = self.create_subscription(
-                message_class(t.type), t.name,
-                lambda data, ch=channel, params=(t is topics.PARAMETERS): self._on_message(
-                    ch, data, params),
-                qos_for(t, depth=RECORDER_DEPTH), raw=True)
-        self.counters['messages'] = 0
+                message_class(t.type), t.name, callback, qos_for(t, depth=RECORDER_DEPTH),
+                raw=True)
+        self.counters.update(messages=0, repeats_dropped=0)
         self._matched_pub = self.create_publisher(String, topics.RECORDER_MATCHED.name,
                                                   qos_for(topics.RECORDER_MATCHED))
         self._matched: dict[str, int] | None = None
@@ -88,12 +95,28 @@ class RecorderNode(OossimNode):
             self._matched = matched
             self._matched_pub.publish(String(data=yaml.safe_dump(matched)))
 
-    def _on_message(self, channel: int, data: bytes, node_parameters: bool):
+    def _write(self, channel: int, data: bytes) -> None:
         now = time.time_ns()
         self.writer.write(channel, data, now, now)
         self.counters['messages'] += 1
-        if node_parameters:
-            self.node_parameters.append(deserialize_message(data, String).data)
+
+    def _on_step_message(self, channel: int, data: bytes) -> None:
+        """A per-step topic: a stamp not newer than the last recorded is a re-sent step
+        (lockstep retry) and is left out, so every step is in the bag once."""
+        try:
+            stamp = cdr.stamp_of(data)
+        except cdr.CdrError:
+            stamp = None
+        if stamp is not None and stamp <= self._last_stamp[channel]:
+            self.counters['repeats_dropped'] += 1
+            return
+        if stamp is not None:
+            self._last_stamp[channel] = stamp
+        self._write(channel, data)
+
+    def _on_parameters(self, channel: int, data: bytes) -> None:
+        self._write(channel, data)
+        self.node_parameters.append(deserialize_message(data, String).data)
 
     def on_shutdown(self):
         if self.node_parameters:

@@ -9,7 +9,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import cdr, topics
-from ..stamp_sync import StampSync
+from ..stamp_sync import REMEMBERED, StampSync
 from . import messages
 from .runtime import OossimNode, writer_qos
 
@@ -22,7 +22,7 @@ class _Group:
     compute: Callable[[int, dict[str, Any]], Outputs]
     slots: list[str] = field(default_factory=list)
     sync: StampSync | None = None
-    cached: Outputs = field(default_factory=list)
+    cache: dict[int, Outputs] = field(default_factory=dict)   # recent steps' outputs
 
 
 class StepNode(OossimNode):
@@ -59,13 +59,16 @@ class StepNode(OossimNode):
             done = g.sync.add(slot, msg.stamp_ns, value)
             self.counters['stale_inputs'] = sum(x.sync.stale for x in self._groups.values())
             for stamp, values in done:
-                if not values:          # repeat of the last step: re-send its result
-                    self.count('duplicates')
-                else:
-                    g.cached = g.compute(stamp, values)
+                if values:
+                    out = g.cache[stamp] = g.compute(stamp, values)
+                    if len(g.cache) > REMEMBERED:
+                        del g.cache[next(iter(g.cache))]
                     self.maybe_publish_diagnostics(stamp)
-                for pub, out in g.cached:
-                    pub.publish(out)
+                else:                   # the step was re-sent: answer it from cache, once
+                    self.count('duplicates')
+                    out = g.cache.get(stamp, ())
+                for pub, msg in out:
+                    pub.publish(msg)
 
         self.create_subscription(msg_type, topic.name, on_message, self.input_qos(topic),
                                  raw=True)
