@@ -110,6 +110,24 @@ def test_lockstep_runs_are_deterministic(run_sim, contact_run):
     assert [r for _, _, r in c['/ft_sensor/wrench']] != [r for _, _, r in a['/ft_sensor/wrench'][:n]]
 
 
+def test_re_sent_steps_are_recorded_once_and_change_nothing(run_sim, contact_run):
+    """A 1 ms lockstep timeout makes the plant re-send nearly every step (the loop takes
+    longer): the nodes answer each re-send from cache, the recorder keeps each step once,
+    and the data equal those of the normal run."""
+    r = run_sim('--duration', str(STEPS / 1000), '--seed', '3',
+                '--set', 'robot_plant.lockstep_timeout=0.001',
+                '--set', 'robot_plant.lockstep_max_retries=1000', name='resent')
+    assert r.returncode == 0, r.stderr
+    a, b = read_topics(contact_run.bag), read_topics(r.bag)
+    plant = [m for _, m, _ in b['/diagnostics'] if m.status[0].name == 'robot_plant'][-1]
+    counters = {kv.key: int(kv.value) for kv in plant.status[0].values}
+    assert counters['lockstep_retries'] > 100 and counters['lockstep_misses'] == 0
+    assert int(mcap_metadata(r.bag)['oossim_recorder']['repeats_dropped']) > 100
+    for name in PER_STEP:
+        assert len(b[name]) == STEPS + 1, (name, len(b[name]))
+        assert [raw for _, _, raw in b[name]] == per_step(a[name]), name
+
+
 def test_free_float_push_momentum_equals_impulse(run_sim):
     r = run_sim('--scenario', 'free_float', '--duration', '0.4',
                 '--set', 'ft_sensor.noise_force_std=0.0', '--set', 'ft_sensor.noise_torque_std=0.0')

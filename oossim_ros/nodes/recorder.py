@@ -119,6 +119,7 @@ class RecorderNode(OossimNode):
         self.node_parameters.append(deserialize_message(data, String).data)
 
     def on_shutdown(self):
+        self.writer.add_metadata('oossim_recorder', {k: str(v) for k, v in self.counters.items()})
         if self.node_parameters:
             self.writer.add_metadata('oossim_nodes', {
                 f'node_{i}': text for i, text in enumerate(self.node_parameters)})
