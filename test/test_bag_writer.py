@@ -6,10 +6,12 @@ import array
 import dataclasses
 import os
 import signal
+import struct
 import subprocess
 import sys
 import textwrap
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +19,7 @@ import pytest
 import yaml
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import TwistStamped, WrenchStamped
+from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
 from mcap.exceptions import EndOfFile
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_ros2.reader import read_ros2_messages
@@ -331,3 +333,497 @@ def test_sigkill_leaves_readable_prefix(tmp_path: Path):
     for i, m in enumerate(got):
         assert m.log_time == T0 + i and m.sequence == i
         assert deserialize_message(m.data, String).data == str(i)
+
+
+# -- the MCAP layout written by BagWriter itself ------------------------------------------------
+def _decompress(compression: str, data: bytes) -> bytes:
+    if compression == 'zstd':
+        import zstandard
+        return zstandard.ZstdDecompressor().decompress(data)
+    if compression == 'lz4':
+        import lz4.frame
+        return lz4.frame.decompress(data)
+    assert compression == ''
+    return bytes(data)
+
+
+def _top_records(data: bytes, complete: bool = True) -> list[tuple[int, int, int]]:
+    """(offset, opcode, record length) of the top-level records after the magic."""
+    assert data[:8] == b'\x89MCAP0\r\n'
+    out, pos = [], 8
+    while pos + 9 <= len(data):
+        op, ln = struct.unpack_from('<BQ', data, pos)
+        if pos + 9 + ln > len(data):
+            break
+        out.append((pos, op, ln))
+        pos += 9 + ln
+        if op == 0x02:
+            break
+    if complete:
+        assert out[-1][1] == 0x02 and data[pos:] == b'\x89MCAP0\r\n'
+    return out
+
+
+def _string(buf, p: int) -> tuple[str, int]:
+    (n,) = struct.unpack_from('<I', buf, p)
+    return bytes(buf[p + 4:p + 4 + n]).decode(), p + 4 + n
+
+
+def check_structure(mcap: Path) -> list[dict]:
+    """Every invariant of the chunks, message indexes, chunk indexes, statistics and summary
+    (offsets, lengths, CRCs, time ranges, counts) checked byte by byte; returns the chunks:
+    [{'start', 'end', 'size', 'messages': [(offset, channel, sequence, log_time)]}]."""
+    data = mcap.read_bytes()
+    recs = _top_records(data)
+    chunks: list[dict] = []
+    for i, (pos, op, ln) in enumerate(recs):
+        if op != 0x06:
+            continue
+        body = pos + 9
+        start, end, usize, crc = struct.unpack_from('<QQQI', data, body)
+        compression, p = _string(data, body + 28)
+        (clen,) = struct.unpack_from('<Q', data, p)
+        assert p + 8 + clen == body + ln
+        raw = _decompress(compression, data[p + 8:p + 8 + clen])
+        assert len(raw) == usize and zlib.crc32(raw) == crc
+        msgs, q = [], 0
+        while q < len(raw):
+            rop, rln = struct.unpack_from('<BQ', raw, q)
+            assert rop == 0x05           # only messages inside the chunks
+            cid, seq, log, _pub = struct.unpack_from('<HIQQ', raw, q + 9)
+            msgs.append((q, cid, seq, log))
+            q += 9 + rln
+        assert q == len(raw) and msgs
+        assert start == min(m[3] for m in msgs) and end == max(m[3] for m in msgs)
+        # the message indexes right after the chunk: one per channel present, id order
+        want: dict[int, list] = {}
+        for off, cid, _seq, log in msgs:
+            want.setdefault(cid, []).extend((log, off))
+        got, mi_offsets, j = {}, {}, i + 1
+        while j < len(recs) and recs[j][1] == 0x07:
+            mpos, _, mln = recs[j]
+            cid, alen = struct.unpack_from('<HI', data, mpos + 9)
+            assert 6 + alen == mln
+            got[cid] = list(struct.unpack_from(f'<{alen // 8}Q', data, mpos + 15))
+            mi_offsets[cid] = mpos
+            j += 1
+        assert list(got) == sorted(want) and got == want
+        mi_end = recs[j][0] if j < len(recs) else len(data)
+        chunks.append(dict(pos=pos, length=9 + ln, start=start, end=end, size=usize,
+                           compression=compression, compressed=clen, messages=msgs,
+                           mi_offsets=mi_offsets, mi_length=mi_end - (pos + 9 + ln)))
+    # summary: footer, CRC, summary offsets, chunk indexes, statistics
+    fpos, fop, _ = recs[-1]
+    assert fop == 0x02
+    summary_start, offsets_start, summary_crc = struct.unpack_from('<QQI', data, fpos + 9)
+    assert zlib.crc32(data[summary_start:fpos + 9 + 16]) == summary_crc
+    assert recs[[r[0] for r in recs].index(summary_start) - 1][1] == 0x0F   # Data End
+    summary = [r for r in recs if summary_start <= r[0] < fpos]
+    groups = [r for r in summary if r[0] >= offsets_start]
+    assert groups and all(r[1] == 0x0E for r in groups)
+    for gpos, _, _ in groups:
+        gop, gstart, glen = struct.unpack_from('<BQQ', data, gpos + 9)
+        members = [r for r in summary if gstart <= r[0] < gstart + glen]
+        assert members and all(r[1] == gop for r in members)
+        assert members[-1][0] + 9 + members[-1][2] == gstart + glen
+    indexes = [r for r in summary if r[1] == 0x08]
+    assert len(indexes) == len(chunks)
+    for (ipos, _, iln), ck in zip(indexes, chunks):
+        b = ipos + 9
+        start, end, cpos, clen, mlen = struct.unpack_from('<QQQQI', data, b)
+        assert (start, end, cpos, clen) == (ck['start'], ck['end'], ck['pos'], ck['length'])
+        offs = dict(struct.iter_unpack('<HQ', data[b + 36:b + 36 + mlen]))
+        assert offs == ck['mi_offsets']
+        (mi_len,) = struct.unpack_from('<Q', data, b + 36 + mlen)
+        assert mi_len == ck['mi_length']
+        compression, p = _string(data, b + 44 + mlen)
+        assert compression == ck['compression']
+        assert struct.unpack_from('<QQ', data, p) == (ck['compressed'], ck['size'])
+        assert p + 16 == b + iln
+    (spos, _, _), = [r for r in summary if r[1] == 0x0B]
+    n, _schemas, _channels, _att, _meta, n_chunks, t0, t1 = struct.unpack_from(
+        '<QHIIIIQQ', data, spos + 9)
+    all_msgs = [m for ck in chunks for m in ck['messages']]
+    assert n == len(all_msgs) and n_chunks == len(chunks)
+    assert (t0, t1) == ((min(m[3] for m in all_msgs), max(m[3] for m in all_msgs))
+                        if all_msgs else (0, 0))
+    # sequence numbers: 0, 1, 2, ... per channel in file order
+    seqs: dict[int, int] = {}
+    for _off, cid, seq, _log in all_msgs:
+        assert seq == seqs.get(cid, 0)
+        seqs[cid] = seq + 1
+    return chunks
+
+
+_TYPES = ['std_msgs/msg/String', 'geometry_msgs/msg/Vector3Stamped',
+          'geometry_msgs/msg/WrenchStamped', 'sensor_msgs/msg/JointState',
+          'rosgraph_msgs/msg/Clock', 'geometry_msgs/msg/TwistStamped']
+
+
+def _random_message(rng, typ: str, topic: str):
+    if typ == 'std_msgs/msg/String':
+        return String(data='ü' * int(rng.integers(0, 5)) + 'x' * int(rng.integers(0, 300)))
+    if typ == 'geometry_msgs/msg/Vector3Stamped':
+        m = Vector3Stamped()
+        m.vector.x, m.vector.y, m.vector.z = (float(v) for v in rng.standard_normal(3))
+    elif typ == 'geometry_msgs/msg/WrenchStamped':
+        m = WrenchStamped()
+        m.wrench.force.x, m.wrench.torque.z = (float(v) for v in rng.standard_normal(2))
+    elif typ == 'geometry_msgs/msg/TwistStamped':
+        m = TwistStamped()
+        m.twist.linear.y, m.twist.angular.x = (float(v) for v in rng.standard_normal(2))
+    elif typ == 'sensor_msgs/msg/JointState':
+        k = int(rng.integers(1, 7))
+        m = JointState(name=[f'j{i}' for i in range(k)],
+                       position=rng.standard_normal(k).tolist(),
+                       velocity=rng.standard_normal(k).tolist(),
+                       effort=rng.standard_normal(k).tolist())
+    else:
+        return Clock(clock=stamp(int(rng.integers(0, 1000))))
+    m.header.stamp = stamp(int(rng.integers(0, 1000)))
+    m.header.frame_id = 'frame' + topic[-2:]       # one frame_id per topic
+    return m
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4', 'none'])
+def test_many_chunks_and_channels_read_back_identically(tmp_path, compression):
+    """24 channels (one never written), ~90 chunks, log times out of order: every reader
+    returns exactly what was written."""
+    from oossim_ros.analysis.bag_data import FIXED_LAYOUT, read_bag
+    rng = np.random.default_rng(11)
+    bag_dir = tmp_path / 'many'
+    topics = {f'/c{i:02d}': _TYPES[i % len(_TYPES)] for i in range(24)}
+    truth = []   # (topic, sequence, log, publish, data, message), in write order
+    seq: dict[str, int] = {}
+    with BagWriter(bag_dir, chunk_size=4096, compression=compression,
+                   flush_interval_s=1e9) as w:
+        ids = {t: w.add_topic(t, typ) for t, typ in topics.items()}
+        w.add_metadata('oossim', {'scenario': 'many'})
+        weights = rng.uniform(0.2, 3, 23)
+        for k in range(3000):
+            topic = f'/c{int(rng.choice(23, p=weights / weights.sum())):02d}'
+            msg = _random_message(rng, topics[topic], topic)
+            data = serialize_message(msg)
+            log = T0 + k * 1000 + int(rng.integers(-20_000, 20_000))
+            pub = log - int(rng.integers(0, 500))
+            w.write(ids[topic], data, log, pub)
+            truth.append((topic, seq.get(topic, 0), log, pub, data, msg))
+            seq[topic] = seq.get(topic, 0) + 1
+            if k == 1500:
+                w.flush()
+    mcap = bag_dir / 'many_0.mcap'
+    chunks = check_structure(mcap)
+    assert len(chunks) > 60
+    rows = [t[:5] for t in truth]
+
+    def rec(channel, m):
+        return (channel.topic, m.sequence, m.log_time, m.publish_time, bytes(m.data))
+
+    with open(mcap, 'rb') as f:
+        reader = make_reader(f, validate_crcs=True)
+        assert [rec(c, m) for _, c, m in reader.iter_messages(log_time_order=False)] == rows
+        by_time = sorted(rows, key=lambda r: r[2])   # stable: ties in write order
+        assert [rec(c, m) for _, c, m in reader.iter_messages()] == by_time
+        lo, hi = T0 + 500_000, T0 + 2_500_000
+        want = [r for r in rows if r[0] in ('/c03', '/c10') and lo <= r[2] < hi]
+        got = [rec(c, m) for _, c, m in reader.iter_messages(
+            topics=['/c03', '/c10'], starting_at=lo, ending_before=hi, log_time_order=False)]
+        assert got == want and len(want) > 50
+        s = reader.get_summary()
+        assert s.statistics.message_count == 3000
+        assert s.statistics.channel_message_counts == {ids[t]: n for t, n in seq.items()}
+        assert s.statistics.chunk_count == len(s.chunk_indexes) == len(chunks)
+        assert s.statistics.channel_count == 24 and s.statistics.schema_count == 6
+        assert s.statistics.metadata_count == 2
+        assert s.statistics.message_start_time == min(r[2] for r in rows)
+        assert s.statistics.message_end_time == max(r[2] for r in rows)
+        assert {c.topic for c in s.channels.values()} == set(topics)
+    with open(mcap, 'rb') as f:
+        got = [rec(c, m) for _, c, m in
+               NonSeekingReader(f, validate_crcs=True).iter_messages(log_time_order=False)]
+    assert got == rows
+    got = list(read_ros2_messages(str(mcap), log_time_order=False))
+    assert [(m.channel.topic, m.sequence_count, m.log_time_ns, m.publish_time_ns)
+            for m in got] == [r[:4] for r in rows]
+    assert [plain(m.ros_msg) for m in got] == [plain(t[5]) for t in truth]
+    with AnyReader([bag_dir]) as reader:
+        assert reader.message_count == 3000
+        assert {c.topic: c.msgcount for c in reader.connections} == {
+            t: seq.get(t, 0) for t in topics}
+        got = sorted((c.topic, ts, bytes(raw), c.msgtype) for c, ts, raw in reader.messages())
+        want = sorted(((t[0], t[2], t[4], t[5]) for t in truth), key=lambda r: r[:3])
+        assert [g[:3] for g in got] == [x[:3] for x in want]
+        for g, x in zip(got, want):
+            assert plain(reader.deserialize(g[2], g[3])) == plain(x[3])
+    bag = read_bag(bag_dir)
+    assert not bag.truncated and bag.notes == []
+    assert bag.count('/c23') == 0
+    for topic, typ in topics.items():
+        mine = sorted((t for t in truth if t[0] == topic), key=lambda t: t[2])
+        assert bag.count(topic) == len(mine)
+        np.testing.assert_array_equal(bag.log_time(topic), [t[2] for t in mine])
+        if typ in FIXED_LAYOUT and mine:
+            np.testing.assert_array_equal(bag.values(topic), np.array(
+                [_fixed_values(t[5]) for t in mine]).reshape(len(mine), -1))
+            if typ != 'rosgraph_msgs/msg/Clock':
+                np.testing.assert_array_equal(bag.stamp(topic), [
+                    t[5].header.stamp.sec * 10**9 + t[5].header.stamp.nanosec for t in mine])
+        elif mine:
+            assert [plain(m) for m in bag.messages(topic)] == [plain(t[5]) for t in mine]
+
+
+def _fixed_values(msg) -> list[float]:
+    """The float64s of a fixed-layout message in bag_data's values() order."""
+    if isinstance(msg, Clock):
+        return []
+    if isinstance(msg, WrenchStamped):
+        parts = (msg.wrench.force, msg.wrench.torque)
+    elif isinstance(msg, TwistStamped):
+        parts = (msg.twist.linear, msg.twist.angular)
+    else:
+        parts = (msg.vector,)
+    return [getattr(v, a) for v in parts for a in 'xyz']
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'none'])
+@pytest.mark.parametrize('extra, per_chunk', [(0, 5), (1, 6), (-1, 5)])
+def test_chunk_boundaries_at_chunk_size(tmp_path, compression, extra, per_chunk):
+    """A chunk is finished as soon as its records reach chunk_size bytes."""
+    data = serialize_message(String(data='y' * 61))
+    size = 9 + 22 + len(data)                  # one Message record
+    chunk_size = 5 * size + extra
+    bag_dir = tmp_path / 'edge'
+    with BagWriter(bag_dir, chunk_size=chunk_size, compression=compression,
+                   flush_interval_s=1e9) as w:
+        cid = w.add_topic('/e', 'std_msgs/msg/String')
+        for i in range(16):
+            w.write(cid, data, T0 + i, T0 + i)
+    chunks = check_structure(bag_dir / 'edge_0.mcap')
+    counts = [len(c['messages']) for c in chunks]
+    assert counts == [per_chunk] * (16 // per_chunk) + ([16 % per_chunk] if 16 % per_chunk
+                                                         else [])
+    assert [c['size'] for c in chunks] == [n * size for n in counts]
+    assert all(c['size'] >= chunk_size for c in chunks[:-1])
+    assert all(c['size'] - size < chunk_size for c in chunks)
+    with open(bag_dir / 'edge_0.mcap', 'rb') as f:
+        msgs = [m for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
+    assert [m.sequence for m in msgs] == list(range(16))
+    assert [m.log_time for m in msgs] == [T0 + i for i in range(16)]
+
+
+def test_empty_channels(tmp_path):
+    """A channel without messages is in the summary and metadata.yaml with count 0 and in no
+    chunk; a bag whose channels are all empty has no chunk at all."""
+    from oossim_ros.analysis.bag_data import read_bag
+    with BagWriter(tmp_path / 'some', chunk_size=256) as w:
+        a = w.add_topic('/a', 'std_msgs/msg/String')
+        b = w.add_topic('/b', 'geometry_msgs/msg/WrenchStamped')
+        for i in range(10):
+            w.write(a, serialize_message(String(data=str(i) * 40)), T0 + i, T0 + i)
+    with BagWriter(tmp_path / 'none') as w:
+        w.add_topic('/b', 'geometry_msgs/msg/WrenchStamped')
+        w.add_metadata('oossim', {'k': 'v'})
+        w.flush()
+    chunks = check_structure(tmp_path / 'some' / 'some_0.mcap')
+    assert len(chunks) > 1 and all(set(c['mi_offsets']) == {a} for c in chunks)
+    assert check_structure(tmp_path / 'none' / 'none_0.mcap') == []
+    for name, counts in (('some', {'/a': 10, '/b': 0}), ('none', {'/b': 0})):
+        bag_dir = tmp_path / name
+        info = yaml.safe_load((bag_dir / 'metadata.yaml').read_text())
+        info = info['rosbag2_bagfile_information']
+        assert {t['topic_metadata']['name']: t['message_count']
+                for t in info['topics_with_message_count']} == counts
+        assert info['message_count'] == sum(counts.values())
+        with open(bag_dir / f'{name}_0.mcap', 'rb') as f:
+            s = make_reader(f).get_summary()
+        assert {c.topic for c in s.channels.values()} == set(counts)
+        assert s.statistics.message_count == sum(counts.values())
+        assert sum(s.statistics.channel_message_counts.values()) == sum(counts.values())
+        with AnyReader([bag_dir]) as reader:
+            assert {c.topic: c.msgcount for c in reader.connections} == counts
+            assert sum(1 for _ in reader.messages()) == sum(counts.values())
+        bag = read_bag(bag_dir)
+        assert not bag.truncated and bag.notes == []
+        assert {t: bag.count(t) for t in counts} == counts
+        assert bag.values('/b').shape == (0, 6)
+        with open(bag_dir / f'{name}_0.mcap', 'rb') as f:
+            assert len(list(NonSeekingReader(f).iter_messages())) == sum(counts.values())
+    assert info['starting_time'] == {'nanoseconds_since_epoch': 0}
+    assert info['duration'] == {'nanoseconds': 0}
+
+
+def test_flush_without_new_messages_writes_no_chunk(tmp_path):
+    bag_dir = tmp_path / 'fl'
+    mcap = bag_dir / 'fl_0.mcap'
+    w = BagWriter(bag_dir, flush_interval_s=1e9)
+    cid = w.add_topic('/a', 'std_msgs/msg/String')
+    w.flush()                        # no message yet: the records so far reach the disk
+    size0 = mcap.stat().st_size
+    assert [op for _, op, _ in _top_records(mcap.read_bytes(), False)] == [0x01, 0x03, 0x04]
+    w.flush()
+    assert mcap.stat().st_size == size0
+    for i in range(3):
+        w.write(cid, serialize_message(String(data=str(i))), T0 + i, T0 + i)
+    assert mcap.stat().st_size == size0          # still in the open chunk
+    w.flush()
+    ops = [op for _, op, _ in _top_records(mcap.read_bytes(), False)]
+    assert ops == [0x01, 0x03, 0x04, 0x06, 0x07]
+    size1 = mcap.stat().st_size
+    w.flush()
+    w.flush()
+    assert mcap.stat().st_size == size1
+    w.add_metadata('late', {'a': 'b'})
+    w.flush()
+    ops = [op for _, op, _ in _top_records(mcap.read_bytes(), False)]
+    assert ops == [0x01, 0x03, 0x04, 0x06, 0x07, 0x0C]
+    w.close()
+    w.flush()                        # a no-op once closed
+    chunks = check_structure(mcap)
+    assert [len(c['messages']) for c in chunks] == [3]
+    with open(mcap, 'rb') as f:
+        reader = make_reader(f)
+        assert reader.get_summary().statistics.chunk_count == 1
+        assert {m.name for m in reader.iter_metadata()} == {'late', 'rosbag2'}
+
+
+def test_concurrent_writers_and_timer_flushes(tmp_path):
+    """Three threads write while a fourth flushes every millisecond: every message is there,
+    with its channel's sequence numbers 0, 1, 2, ... in file order."""
+    import threading
+    bag_dir = tmp_path / 'mt'
+    w = BagWriter(bag_dir, chunk_size=2048, compression='lz4', flush_interval_s=0.002)
+    ids = [w.add_topic(f'/t{i}', 'std_msgs/msg/String') for i in range(6)]
+    stop = threading.Event()
+
+    def flusher():
+        while not stop.is_set():
+            w.flush()
+            time.sleep(0.001)
+
+    def writer(k):
+        for i in range(1500):
+            cid = ids[2 * k + i % 2]
+            w.write(cid, serialize_message(String(data=f'{k}:{i}')), T0 + i, T0 + i)
+
+    threads = [threading.Thread(target=writer, args=(k,)) for k in range(3)]
+    flush_thread = threading.Thread(target=flusher)
+    flush_thread.start()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    stop.set()
+    flush_thread.join()
+    w.close()
+    assert w.message_count == 4500
+    chunks = check_structure(bag_dir / 'mt_0.mcap')
+    assert len(chunks) > 10
+    with open(bag_dir / 'mt_0.mcap', 'rb') as f:
+        got: dict[str, list[str]] = {}
+        for _, ch, m in make_reader(f).iter_messages(log_time_order=False):
+            got.setdefault(ch.topic, []).append(deserialize_message(m.data, String).data)
+    for k in range(3):
+        for j in range(2):
+            assert got[f'/t{2 * k + j}'] == [f'{k}:{i}' for i in range(j, 1500, 2)]
+
+
+def test_sigkill_at_an_arbitrary_moment_leaves_a_readable_prefix(tmp_path):
+    """The writer is SIGKILLed by another process while it writes (and a timer thread
+    flushes): everything up to its last completed flush is read back, in order, by mcap's
+    NonSeekingReader and by analysis.bag_data; what follows is at most lost."""
+    from oossim_ros.analysis.bag_data import read_bag
+    bag_dir = tmp_path / 'cut'
+    script = textwrap.dedent(f"""
+        import threading, time
+        from rclpy.serialization import serialize_message
+        from std_msgs.msg import String
+        from oossim_ros.bag_writer import BagWriter
+        w = BagWriter({str(bag_dir)!r}, chunk_size=3000, flush_interval_s=0.005)
+        ids = [w.add_topic(f'/t{{i}}', 'std_msgs/msg/String') for i in range(6)]
+        def timer():
+            while True:
+                w.flush()
+                time.sleep(0.003)
+        threading.Thread(target=timer, daemon=True).start()
+        n = 0
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end:
+            w.write(ids[n % 6], serialize_message(String(data=f'{{n}}' + 'z' * (n % 97))),
+                    {T0} + n * 1000, {T0} + n * 1000 - 7)
+            n += 1
+            if n % 250 == 0:
+                w.flush()
+                print(n, flush=True)
+    """)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(Path(__file__).resolve().parents[1]), os.environ.get('PYTHONPATH', '')]))
+    proc = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        lines = []
+        t_end = time.monotonic() + 50
+        while len(lines) < 20 and time.monotonic() < t_end:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+        time.sleep(0.0123)
+        os.kill(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL, err
+    flushed = int((lines + out.splitlines())[-1])
+    assert flushed >= 20 * 250
+    assert not (bag_dir / 'metadata.yaml').exists()
+
+    def expected(n):
+        return (f'/t{n % 6}', n // 6, T0 + n * 1000, T0 + n * 1000 - 7,
+                f'{n}' + 'z' * (n % 97))
+
+    got = []
+    with open(bag_dir / 'cut_0.mcap', 'rb') as f:
+        try:
+            for _, ch, m in NonSeekingReader(f).iter_messages(log_time_order=False):
+                got.append((ch.topic, m.sequence, m.log_time, m.publish_time,
+                            deserialize_message(m.data, String).data))
+        except Exception:   # noqa: BLE001 - whatever the cut tail makes the reader raise
+            pass
+    assert len(got) >= flushed
+    assert got == [expected(n) for n in range(len(got))]
+    bag = read_bag(bag_dir)
+    assert bag.truncated
+    total = sum(bag.count(f'/t{i}') for i in range(6))
+    assert total >= flushed
+    for i in range(6):
+        n = bag.count(f'/t{i}')
+        np.testing.assert_array_equal(bag.log_time(f'/t{i}'),
+                                      [T0 + (6 * k + i) * 1000 for k in range(n)])
+        assert [m.data for m in bag.messages(f'/t{i}')] == [
+            expected(6 * k + i)[4] for k in range(n)]
+
+
+def test_close_from_a_handler_that_interrupted_flush_runs_after_it(tmp_path, monkeypatch):
+    """close() called while flush() is in the middle of its fsync (as a signal handler
+    would) waits until the flush is done."""
+    import oossim_ros.bag_writer as bag_writer
+    w = BagWriter(tmp_path / 'h', flush_interval_s=1e9)
+    cid = w.add_topic('/a', 'std_msgs/msg/String')
+    for i in range(5):
+        w.write(cid, serialize_message(String(data=str(i))), T0 + i, T0 + i)
+    real, calls = os.fsync, []
+
+    def fsync(fd):
+        real(fd)
+        if not calls:
+            calls.append(fd)
+            w.close()
+            assert not w.closed     # deferred until flush() returns
+    monkeypatch.setattr(bag_writer.os, 'fsync', fsync)
+    w.flush()
+    assert calls and w.closed
+    assert [len(c['messages']) for c in check_structure(w.mcap_path)] == [5]
+    with AnyReader([tmp_path / 'h']) as reader:
+        assert reader.message_count == 5
