@@ -827,3 +827,12 @@ def test_close_from_a_handler_that_interrupted_flush_runs_after_it(tmp_path, mon
     assert [len(c['messages']) for c in check_structure(w.mcap_path)] == [5]
     with AnyReader([tmp_path / 'h']) as reader:
         assert reader.message_count == 5
+
+
+def test_bench_writer_cli_runs():
+    proc = subprocess.run([sys.executable, '-m', 'oossim_ros.tools.bench_writer', '--messages',
+                           '3000', '--repeat', '1', '--chunk-size', '65536'],
+                          capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parents[1])
+    assert proc.returncode == 0, proc.stderr
+    assert 'µs/message' in proc.stdout and '3000 messages over 15 channels' in proc.stdout
