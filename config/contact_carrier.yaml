@@ -5,6 +5,7 @@
   ros__parameters:
     control_period: 0.001
     seed: 0
+    timing: lockstep
 satellite_dynamics:
   ros__parameters:
     mass: 100.0
@@ -27,7 +28,6 @@ tdpa:
     observer: delay
 robot_plant:
   ros__parameters:
-    timing: lockstep
     duration: 1.0
     initial_twist: [0.05, 0.0, 0.0, 0.0, 0.0, 0.0]
     mockup_mass: 100.0

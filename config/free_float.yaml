@@ -4,6 +4,7 @@
   ros__parameters:
     control_period: 0.001
     seed: 0
+    timing: lockstep
 satellite_dynamics:
   ros__parameters:
     mass: 100.0
@@ -24,7 +25,6 @@ tdpa:
     pc_mode: standard
 robot_plant:
   ros__parameters:
-    timing: lockstep
     duration: 1.0
     mockup_mass: 100.0
     mockup_inertia: [6.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 6.0]

@@ -9,6 +9,7 @@
   ros__parameters:
     control_period: 0.001
     seed: 0
+    timing: lockstep
 satellite_dynamics:
   ros__parameters:
     mass: 100.0
@@ -29,7 +30,6 @@ tdpa:
     pc_mode: standard
 robot_plant:
   ros__parameters:
-    timing: lockstep
     mockup_mass: 100.0
     mockup_inertia: [6.0, 0.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 6.0]
     mockup_com: [0.0, 0.0, -0.3]

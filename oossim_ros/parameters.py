@@ -127,15 +127,22 @@ def _delay_path(prefix: str, what: str) -> list[Spec]:
 CONTROL_PERIOD = _d('control_period', 0.001, 'sample time T of the loop', 1e-4, 0.1, 's')
 SEED = _i('seed', 0, 'seed of the random generators (noise, delay models)', 0, 2**31 - 1)
 GRAVITY = _v('gravity', [0.0, 0.0, -9.81], 'gravity vector in the world frame', -20, 20, 'm/s^2')
-INPUT_DEPTH = _i('input_depth', 0, 'history depth of the loop inputs; 0: automatic, 100 in '
+TIMING = _s('timing', 'lockstep', 'lockstep: the plant steps when the command of the step is in '
+            '(sim time, deterministic); realtime: on the wall clock, newest command',
+            ['lockstep', 'realtime'])
+# Graph-wide: one value for the whole graph (the scenario's '/**' section, --rate, --seed,
+# --timing), declared by every node; a node whose value differs from another's is refused.
+GRAPH = [CONTROL_PERIOD, SEED, TIMING]
+GRAPH_NAMES = frozenset(s.name for s in GRAPH)
+INPUT_DEPTH = _i('input_depth', 0, 'history depth of the loop inputs; 0: by the timing, 100 in '
                  'lockstep (every step kept) and 1 in realtime (only the newest: no backlog, '
-                 'late steps are skipped; run_sim.sh resolves it)', 0, 10000)
+                 'late steps are skipped)', 0, 10000)
 DIAG_PERIOD = _d('diagnostics_period', 1.0, 'period of the diagnostics message (message time)',
                  0.01, 60, 's')
 
 NODE_PARAMETERS: dict[str, list[Spec]] = {
     'ft_sensor': [
-        CONTROL_PERIOD, SEED, GRAVITY, DIAG_PERIOD, INPUT_DEPTH,
+        *GRAPH, GRAVITY, DIAG_PERIOD, INPUT_DEPTH,
         _d('payload_mass', 100.0, 'known mock-up mass removed from the raw wrench', 0, 1e4, 'kg'),
         _v('payload_com', [0.0, 0.0, -0.3], 'known mock-up centre of mass in the sensor frame',
            -5, 5, 'm'),
@@ -162,7 +169,7 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _i('tare_samples', 100, 'samples averaged by the ~/tare service', 1, 100000),
     ],
     'satellite_dynamics': [
-        CONTROL_PERIOD, DIAG_PERIOD, INPUT_DEPTH,
+        *GRAPH, DIAG_PERIOD, INPUT_DEPTH,
         _s('integrator', 'euler', 'time integration of the free-floating body: euler '
            '(explicit), passive (explicit + energy observer and damper), reference (accurate)',
            ['euler', 'passive', 'reference']),
@@ -181,14 +188,14 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'from delay_channel.measurement_path)'),
     ],
     'delay_channel': [
-        CONTROL_PERIOD, SEED, DIAG_PERIOD, INPUT_DEPTH,
+        *GRAPH, DIAG_PERIOD, INPUT_DEPTH,
         *_delay_path('', 'command path (satellite -> robot)'),
         _b('measurement_path', False, 'also delay the measurement path: relay ft_sensor/wrench '
            'to delay/wrench, which satellite_dynamics then reads'),
         *_delay_path('measurement_', 'measurement path (FT -> satellite)'),
     ],
     'tdpa': [
-        CONTROL_PERIOD, DIAG_PERIOD, INPUT_DEPTH,
+        *GRAPH, DIAG_PERIOD, INPUT_DEPTH,
         _s('pc_mode', 'standard', 'passivity controller: off (observer only), standard '
            '(scalar damper) or optimal (per-axis damping closest to the undelayed twist)',
            ['off', 'standard', 'optimal']),
@@ -210,7 +217,7 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'this (above the sensor noise)', 0, 1e4, 'N'),
     ],
     'robot_plant': [
-        CONTROL_PERIOD, DIAG_PERIOD, INPUT_DEPTH,
+        *GRAPH, DIAG_PERIOD, INPUT_DEPTH,
         _s('plant', 'arm', 'the robot: carrier (6-DoF position-servoed mechanism) or arm '
            '(KR-120-class 6-axis arm with DC-motor joint servos)', ['carrier', 'arm']),
         _s('plant_backend', 'mujoco', 'physics of the arm: mujoco (full contact) or pinocchio '
@@ -223,8 +230,6 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _i('pipeline_depth', -1, 'lockstep: steps the plant may run ahead of the commands, at '
            'most the latency periods L of the plant (-1: L; 0: sequential); the data are '
            'identical at every depth', -1, 100),
-        _s('timing', 'lockstep', 'lockstep: step when the command arrives (sim time); '
-           'realtime: wall-clock timer, last command held', ['lockstep', 'realtime']),
         _d('duration', 2.0, 'simulated duration of the run; 0 runs until stopped', 0, 1e6, 's'),
         _i('substeps', 2, 'physics steps per control period', 1, 100),
         _d('lockstep_timeout', 0.2, 'wall time to wait for a step command before re-sending',
@@ -274,14 +279,25 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _d('servo_kd_rot', 8e3, 'rotational servo damping', 0.0, 1e9, 'N*m*s/rad'),
     ],
     'recorder': [
+        *GRAPH,
         _s('bag_dir', '', 'bag directory to create (must not exist)'),
         _s('scenario', '', 'scenario name stored in the bag'),
-        SEED,
         _s('run_parameters_file', '', 'YAML file of the run\'s effective parameters, stored in the bag'),
         _d('flush_interval', 0.5, 'the bag on disk is at most this old (wall time)', 0.01, 10, 's'),
         _s('topics', '', 'comma-separated topics to record (empty: the whole graph)'),
     ],
 }
+
+
+def resolved_input_depth(values: dict[str, Any]) -> int:
+    """``input_depth`` with 0 resolved by the timing (lockstep 100, realtime 1)."""
+    depth = int(values.get('input_depth', 0))
+    return depth or (1 if values.get('timing') == 'realtime' else 100)
+
+
+def known_anywhere(name: str) -> bool:
+    """A parameter some node of the graph declares."""
+    return any(name == s.name for specs in NODE_PARAMETERS.values() for s in specs)
 
 
 def spec_of(node: str, name: str) -> Spec:

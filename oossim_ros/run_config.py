@@ -1,8 +1,10 @@
 """Compose a run's parameters: scenario file + command-line overrides, validated. Pure.
 
 Scenario files are standard ``ros__parameters`` YAML; the key ``/**`` applies to every
-node that has the parameter. The composed file lists every node's full effective set,
-so each node starts with exactly what the bag records.
+node that has the parameter. Graph-wide parameters (``parameters.GRAPH``: the sample
+time, the seed, the timing) are set there only, once for the whole graph. The composed
+file lists every node's full effective set, so each node starts with exactly what the
+bag records.
 """
 
 from __future__ import annotations
@@ -12,7 +14,8 @@ from typing import Any
 
 import yaml
 
-from .parameters import NODE_PARAMETERS, ParameterError, spec_of, validate_node
+from .parameters import (GRAPH, GRAPH_NAMES, NODE_PARAMETERS, ParameterError, spec_of,
+                         validate_node)
 
 WILDCARD = '/**'
 
@@ -46,6 +49,10 @@ def parse_set(item: str) -> tuple[str, str, Any]:
     node, dot, name = key.partition('.')
     if not sep or not dot or not node or not name:
         raise ParameterError(f"--set expects node.param=value, got '{item}'")
+    if name in GRAPH_NAMES and node in NODE_PARAMETERS:
+        raise ParameterError(f"--set {item}: '{name}' is graph-wide, the same on every node: "
+                             "set it for the whole graph (--rate, --seed, --timing, or the "
+                             "scenario's '/**' section), not on one node")
     if node not in NODE_PARAMETERS:
         raise ParameterError(f"--set {item}: unknown node '{node}'; "
                              f"nodes: {', '.join(NODE_PARAMETERS)}")
@@ -63,20 +70,29 @@ def parse_set(item: str) -> tuple[str, str, Any]:
 
 def compose(scenario: dict[str, dict[str, Any]],
             overrides: list[tuple[str, str, Any]]) -> dict[str, dict[str, Any]]:
-    """Effective, validated parameters of every node: defaults < '/**' < node < overrides."""
+    """Effective, validated parameters of every node: defaults < '/**' < node < overrides
+    (node '/**': the graph-wide ones). A graph-wide value set on one node is refused."""
     for node in scenario:
         if node != WILDCARD and node not in NODE_PARAMETERS:
             raise ParameterError(f"scenario names unknown node '{node}'")
-    shared = scenario.get(WILDCARD, {})
+    shared = dict(scenario.get(WILDCARD, {}))
     for name in shared:
         if not any(name in {s.name for s in specs} for specs in NODE_PARAMETERS.values()):
             raise ParameterError(f"scenario '/**' sets unknown parameter '{name}'")
+    for node, values in scenario.items():
+        for name in GRAPH_NAMES & set(values) if node != WILDCARD else ():
+            raise ParameterError(
+                f"scenario sets the graph-wide '{name}' for {node} ({values[name]!r}) apart "
+                f"from the graph ('/**': {shared.get(name, 'default')!r}); set it in '/**' only")
+    shared.update({p: v for n, p, v in overrides if n == WILDCARD})
+    graph = {s.name: s.validate(shared.get(s.name, s.default)) for s in GRAPH}
     result = {}
     for node, specs in NODE_PARAMETERS.items():
         names = {s.name for s in specs}
         values = {k: v for k, v in shared.items() if k in names}
         values.update(scenario.get(node, {}))
         values.update({p: v for n, p, v in overrides if n == node})
+        values.update(graph)
         result[node] = validate_node(node, values)
     return result
 
@@ -85,3 +101,33 @@ def to_ros_parameters(params: dict[str, dict[str, Any]]) -> str:
     """The composed parameters as a ros__parameters YAML document."""
     doc = {node: {'ros__parameters': values} for node, values in params.items()}
     return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+
+
+def ros_args_sections(argv: list[str], node: str) -> tuple[set[str], set[str]]:
+    """Parameter names a node's command line gives (--params-file, -p), split into those
+    addressed to this node (its section, or -p) and those only to the whole graph (a
+    wildcard section such as '/**'). Unreadable files are left to rcl to report."""
+    own: set[str] = set()
+    wildcard: set[str] = set()
+    ros = False
+    for i, arg in enumerate(argv):
+        if arg == '--ros-args':
+            ros = True
+        elif arg == '--' and ros:
+            ros = False
+        elif ros and arg in ('-p', '--param') and i + 1 < len(argv):
+            own.add(argv[i + 1].partition(':=')[0])
+        elif ros and arg == '--params-file' and i + 1 < len(argv):
+            try:
+                doc = yaml.safe_load(Path(argv[i + 1]).read_text()) or {}
+            except (OSError, yaml.YAMLError):
+                continue
+            for key, body in doc.items() if isinstance(doc, dict) else ():
+                names = set((body or {}).get('ros__parameters') or {}) \
+                    if isinstance(body, dict) else set()
+                target = str(key).strip('/')
+                if '*' in target:
+                    wildcard |= names
+                elif target.split('/')[-1] == node:
+                    own |= names
+    return own, wildcard - own

@@ -6,8 +6,8 @@
 #                      [--measurement-delay-ms MS] [--timing lockstep|realtime] [--rate HZ]
 #                      [--seed N] [--set node.param=value ...] [--composed]
 #                      [--restart-on-failure] [--out DIR]
-# Starts the six nodes as separate processes on a private ROS_DOMAIN_ID (via `ros2 run`
-# when a ros2 CLI is on PATH, else the same executables from lib/oossim_ros/; with
+# Starts the six nodes as separate processes on a private ROS_DOMAIN_ID (the executables
+# `ros2 run oossim_ros NODE` runs, <prefix>/lib/oossim_ros/NODE, started directly; with
 # --composed all six in one process), waits for the simulated duration, stops them by
 # PID and prints a summary; the last line of stdout is the bag directory.
 set -euo pipefail
@@ -59,11 +59,18 @@ sample_cpu() {  # CPU time (utime + stime, clock ticks) of every running node
     cpu_ticks[$n]=$(( ${f% *} + ${f#* } ))
   done
 }
+# The executable `ros2 run oossim_ros NAME` would start (the first prefix on
+# AMENT_PREFIX_PATH that has the package), started directly: a signal to its PID then
+# reaches the node itself (`ros2 run` does not pass SIGINT on to its child).
+prefix=""
+IFS=: read -r -a _prefixes <<< "${AMENT_PREFIX_PATH:-}"
+for p in "${_prefixes[@]}"; do
+  if [ -e "$p/share/ament_index/resource_index/packages/oossim_ros" ]; then prefix="$p"; break; fi
+done
+[ -n "$prefix" ] || { echo "run_sim: error: oossim_ros not found on AMENT_PREFIX_PATH" >&2; exit 1; }
 start_node() {  # start_node NAME: one node, its own process, log in $work/logs
-  local name="$1" cmd
-  if command -v ros2 >/dev/null 2>&1; then cmd=(ros2 run oossim_ros "$name")
-  else cmd=("$VIRTUAL_ENV/lib/oossim_ros/$name"); fi
-  "${cmd[@]}" --ros-args --params-file "$params" >>"$work/logs/$name.log" 2>&1 &
+  local name="$1"
+  "$prefix/lib/oossim_ros/$name" --ros-args --params-file "$params" >>"$work/logs/$name.log" 2>&1 &
   pid_of[$name]=$!
 }
 

@@ -86,15 +86,64 @@ def test_prepare_run_checks_push_schedule_shape(tmp_path, capsys):
                                         (['--timing', 'realtime', '--set',
                                           'tdpa.input_depth=7'], None)])
 def test_input_depth_follows_the_timing_mode(tmp_path, args, depth):
-    """input_depth 0 resolves to 100 (lockstep: every step kept) or 1 (realtime: only the
-    newest input, no backlog); an explicit value stays."""
+    """input_depth 0 resolves (in each node, from its own timing) to 100 (lockstep: every
+    step kept) or 1 (realtime: only the newest input, no backlog); an explicit value stays."""
+    from oossim_ros.parameters import resolved_input_depth
     out = tmp_path / 'p.yaml'
     assert prepare_run.main(['--config-dir', str(CONFIG), '--bag-dir', 'b', '--output', str(out),
                              *args]) == 0
     params = yaml.safe_load(out.read_text())
     loop = ['ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa', 'robot_plant']
-    got = {n: params[n]['ros__parameters']['input_depth'] for n in loop}
+    got = {n: resolved_input_depth(params[n]['ros__parameters']) for n in loop}
     if depth is None:
         assert got['tdpa'] == 7 and got['ft_sensor'] == 1
     else:
         assert set(got.values()) == {depth}
+
+
+@pytest.mark.parametrize('item', ['tdpa.control_period=0.002', 'ft_sensor.seed=3',
+                                  'robot_plant.timing=realtime'])
+def test_graph_wide_parameter_on_one_node_is_refused(item):
+    with pytest.raises(ParameterError, match=f"'{item.split('.')[1].split('=')[0]}' is "
+                                             'graph-wide'):
+        parse_set(item)
+
+
+def test_scenario_setting_a_graph_wide_value_on_one_node_is_refused():
+    scenario = {'/**': {'control_period': 0.001}, 'tdpa': {'control_period': 0.002}}
+    with pytest.raises(ParameterError, match=r"graph-wide 'control_period' for tdpa \(0.002\) "
+                                             r"apart from the graph \('/\*\*': 0.001\)"):
+        compose(scenario, [])
+
+
+def test_rate_sets_the_sample_time_of_every_node(tmp_path):
+    out = tmp_path / 'p.yaml'
+    assert prepare_run.main(['--config-dir', str(CONFIG), '--bag-dir', 'b', '--output', str(out),
+                             '--rate', '500']) == 0
+    params = yaml.safe_load(out.read_text())
+    assert {n: v['ros__parameters']['control_period'] for n, v in params.items()} == \
+        {n: 0.002 for n in NODE_PARAMETERS}
+
+
+def test_command_line_sections_of_a_node(tmp_path):
+    """What a node's command line gives it: its own section and -p must be known to it;
+    a wildcard section may carry other nodes' parameters."""
+    from oossim_ros.run_config import ros_args_sections
+    f = tmp_path / 's.yaml'
+    f.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'seed': 1, 'bag_dir': 'x'}},
+                                 'tdpa': {'ros__parameters': {'pc_mode': 'off'}},
+                                 '/ns/tdpa': {'ros__parameters': {'beta_max': 2.0}},
+                                 'ft_sensor': {'ros__parameters': {'bias': [0] * 6}}}))
+    own, wild = ros_args_sections(['tdpa', '--ros-args', '--params-file', str(f), '-p',
+                                   'observer:=delay', '--', 'x'], 'tdpa')
+    assert own == {'pc_mode', 'beta_max', 'observer'} and wild == {'seed', 'bag_dir'}
+
+
+def test_prepare_run_errors_are_run_sim_errors(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        prepare_run.main(['--config-dir', str(CONFIG), '--bag-dir', 'b', '--output',
+                          str(tmp_path / 'p.yaml'), '--duration', 'abc'])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2
+    assert err.startswith("run_sim: error: argument --duration: invalid float value: 'abc'")
+    assert 'usage: prepare_run' not in err

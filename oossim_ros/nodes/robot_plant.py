@@ -138,6 +138,7 @@ class RobotPlantNode(OossimNode):
         if now - self._ready_since < 0.3:     # let endpoint matching settle
             return
         self._timer.cancel()
+        self.working = True
         self._publish_status(0)
         self.stepper.start(time.monotonic())
         period = 0.01 if self.p['timing'] == 'lockstep' else self.p['control_period']

@@ -16,13 +16,16 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from .. import __version__, topics
-from ..parameters import BOOL, DOUBLE, DOUBLE_ARRAY, INT, NODE_PARAMETERS, ParameterError
+from ..parameters import (BOOL, DOUBLE, DOUBLE_ARRAY, GRAPH_NAMES, INT, NODE_PARAMETERS,
+                          ParameterError, known_anywhere, resolved_input_depth)
+from ..run_config import ros_args_sections
 from .exit_timer import arm_exit
 
 # Lockstep loses a step if a message is lost: reliable, with room for bursts (depth 1000
@@ -81,27 +84,63 @@ class OossimNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
                                                writer_qos(topics.DIAGNOSTICS))
         self._last_diag_ns: int | None = None
+        self.working = False     # set once the node computed its first step
+        self.create_subscription(String, topics.PARAMETERS.name, self._check_graph,
+                                 LATCHED_QOS)
+
+    def _check_graph(self, msg: String) -> None:
+        """Graph-wide parameters must be the same on every node: a node that finds another
+        with a different value refuses to run (exit 2) if it has not started yet."""
+        try:
+            other = yaml.safe_load(msg.data)
+            theirs, node = other['parameters'], other['node']
+        except (yaml.YAMLError, KeyError, TypeError):
+            return
+        if node == self.get_fully_qualified_name():
+            return
+        for name in sorted(GRAPH_NAMES & set(theirs) & set(self.p)):
+            if theirs[name] != self.p[name]:
+                text = (f"graph-wide parameter '{name}' differs: {self.get_fully_qualified_name()}"
+                        f" has {self.p[name]!r}, {node} has {theirs[name]!r}")
+                self.count('graph_mismatch')
+                if self.working:
+                    self.get_logger().error(text + ' (joined a running graph)')
+                else:
+                    self.get_logger().error(text + '; refusing to run')
+                    self.exit_code, self.finished = 2, True
+                return
 
     def input_qos(self, topic: topics.Topic) -> QoSProfile:
-        """QoS of a loop input: history depth ``input_depth`` (0: lockstep's 100)."""
+        """QoS of a loop input: history depth ``input_depth`` (resolved by the timing)."""
         return qos_for(topic, int(self.p.get('input_depth', 0)))
 
     def _declare(self, name: str) -> dict:
+        """Declare the node's parameters from the values given on its command line and
+        files, validated; a '/**' section may hold other nodes' parameters (each node
+        takes what it declares), anything else unknown is refused. ``input_depth`` 0 is
+        resolved by the timing."""
         overrides = self._parameter_overrides  # values given on the command line / file
-        unknown = sorted(set(overrides) - {s.name for s in NODE_PARAMETERS[name]}
-                         - {'use_sim_time'})
+        _, graph_only = ros_args_sections(sys.argv, name)
+        unknown = sorted(n for n in set(overrides) - {s.name for s in NODE_PARAMETERS[name]}
+                         - {'use_sim_time'} if not (n in graph_only and known_anywhere(n)))
         if unknown:
-            raise ParameterError(f"unknown parameter '{name}.{unknown[0]}'")
+            raise ParameterError(f"unknown parameter '{name}.{unknown[0]}'; {name} has: "
+                                 f"{', '.join(s.name for s in NODE_PARAMETERS[name])}")
         values = {}
         for spec in NODE_PARAMETERS[name]:
             given = overrides[spec.name].value if spec.name in overrides else spec.default
             if spec.type == DOUBLE and isinstance(given, int) and not isinstance(given, bool):
                 given = float(given)
-            if spec.type == DOUBLE_ARRAY and given is not None:
-                given = list(given)
+            if spec.type == DOUBLE_ARRAY and isinstance(given, (list, tuple)):
+                given = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+                         for v in given]
             values[spec.name] = spec.validate(given, name)
-            self.declare_parameter(spec.name, values[spec.name] if spec.type != BOOL
-                                   else bool(values[spec.name]), _descriptor(spec))
+        if 'input_depth' in values:
+            values['input_depth'] = resolved_input_depth(values)
+        for spec in NODE_PARAMETERS[name]:
+            v = values[spec.name]
+            self.declare_parameter(spec.name, bool(v) if spec.type == BOOL else v,
+                                   _descriptor(spec), ignore_override=True)
         return values
 
     def on_shutdown(self) -> None:
@@ -204,7 +243,7 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
         try:
             for factory in factories:
                 nodes.append(factory())
-        except (ParameterError, ValueError) as exc:
+        except (ParameterError, ValueError, ParameterException) as exc:
             print(f'[{factory.__name__}] error: {exc}', file=sys.stderr, flush=True)
             for node in reversed(nodes):
                 node.destroy_node()

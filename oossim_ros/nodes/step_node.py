@@ -40,6 +40,7 @@ class StepNode(OossimNode):
         fields to the value ``compute`` gets (default: the fields as they are)."""
         g = self._groups.setdefault(group, _Group(compute or self.compute))
         slot = topic.name
+        period_ns = int(round(self.p['control_period'] * 1e9))
         g.slots.append(slot)
         g.sync = StampSync(tuple(g.slots))
 
@@ -55,11 +56,15 @@ class StepNode(OossimNode):
             if not messages.valid(msg.values):
                 self.count(f'rejected_invalid:{slot}')
                 return
+            if msg.stamp_ns % period_ns:   # not a step of this node's T: another graph's T
+                self.count(f'rejected_stamp:{slot}')
+                return
             value = msg.values if convert is None else convert(msg.values)
             done = g.sync.add(slot, msg.stamp_ns, value)
             self.counters['stale_inputs'] = sum(x.sync.stale for x in self._groups.values())
             for stamp, values in done:
                 if values:
+                    self.working = True
                     out = g.cache[stamp] = g.compute(stamp, values)
                     if len(g.cache) > REMEMBERED:
                         del g.cache[next(iter(g.cache))]

@@ -11,14 +11,9 @@ import sys
 from pathlib import Path
 
 from ..delay_line import path_model
-from ..parameters import NODE_PARAMETERS, ParameterError
+from ..parameters import ParameterError
 from ..push_schedule import PushSchedule
-from ..run_config import compose, load_scenario, parse_set, to_ros_parameters
-
-
-def _everywhere(name: str, value) -> list[tuple[str, str, object]]:
-    return [(node, name, value) for node, specs in NODE_PARAMETERS.items()
-            if any(s.name == name for s in specs)]
+from ..run_config import WILDCARD, compose, load_scenario, parse_set, to_ros_parameters
 
 
 def overrides_from_args(a: argparse.Namespace) -> list[tuple[str, str, object]]:
@@ -42,13 +37,13 @@ def overrides_from_args(a: argparse.Namespace) -> list[tuple[str, str, object]]:
         out += [('delay_channel', 'measurement_path', True),
                 ('delay_channel', 'measurement_delay_ms', a.measurement_delay_ms)]
     if a.timing is not None:
-        out.append(('robot_plant', 'timing', a.timing))
+        out.append((WILDCARD, 'timing', a.timing))
     if a.rate is not None:
         if a.rate <= 0:
             raise ParameterError(f'--rate {a.rate}: must be > 0 Hz')
-        out += _everywhere('control_period', 1.0 / a.rate)
+        out.append((WILDCARD, 'control_period', 1.0 / a.rate))
     if a.seed is not None:
-        out += _everywhere('seed', a.seed)
+        out.append((WILDCARD, 'seed', a.seed))
     out += [parse_set(item) for item in a.set]
     return out
 
@@ -63,18 +58,22 @@ def check_consistency(params: dict) -> None:
         raise ParameterError(str(exc)) from None
     params['satellite_dynamics']['measurement_path'] = dc['measurement_path']
     plant = params['robot_plant']
-    auto_depth = 1 if plant['timing'] == 'realtime' else 100
-    for node in params.values():          # input_depth 0: by the timing mode
-        if node.get('input_depth') == 0:
-            node['input_depth'] = auto_depth
     try:
         PushSchedule(plant['push_schedule'], plant['push_profile'])
     except ValueError as exc:
         raise ParameterError(f'robot_plant.{exc}') from None
 
 
+class _Parser(argparse.ArgumentParser):
+    """Errors as run_sim's own one-line message, exit 2."""
+
+    def error(self, message: str):
+        print(f'run_sim: error: {message} (scripts/run_sim.sh --help)', file=sys.stderr)
+        sys.exit(2)
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog='prepare_run')
+    ap = _Parser(prog='run_sim', add_help=False)
     ap.add_argument('--config-dir', required=True)
     ap.add_argument('--scenario', default='contact')
     ap.add_argument('--duration', type=float)
