@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Sourced by run_sim.sh / test.sh: creates (first use) and activates the project's
-# virtual environment with pinned dependencies, installs the package into it and makes
-# the venv an ament prefix (share/ament_index marker, lib/oossim_ros/<executable>).
-# Returns non-zero if any step fails (callers stop there).
+# virtual environment with pinned dependencies, builds the message package
+# interfaces/oossim_interfaces into it (scripts/build_interfaces.sh), installs the package
+# into it and makes the venv an ament prefix (share/ament_index marker,
+# lib/oossim_ros/<executable>). Returns non-zero if any step fails (callers stop there).
 OOSSIM_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export OOSSIM_ROOT
 _oossim_venv_setup() {
@@ -15,10 +16,19 @@ _oossim_venv_setup() {
     "$py" -m venv "$venv" || return 1
     "$venv/bin/python" -m pip install -q --disable-pip-version-check \
       -r "$OOSSIM_ROOT/requirements.txt" -c "$OOSSIM_ROOT/constraints.txt" >&2 || return 1
-    rm -f "$venv"/.deps-* "$venv"/.pkg-* && touch "$venv/.deps-$h" || return 1
+    rm -f "$venv"/.deps-* "$venv"/.iface-* "$venv"/.pkg-* && touch "$venv/.deps-$h" || return 1
   fi
   # shellcheck disable=SC1091
   . "$venv/bin/activate" || return 1
+  # (re)built after every pip install (.iface-* removed above) and when its sources change
+  h="$(cd "$OOSSIM_ROOT" && { find interfaces -type f | sort; cat scripts/build_interfaces.sh \
+       scripts/fix_ros_cmake_paths.py $(find interfaces -type f | sort); } | sha256sum | cut -c1-16)"
+  if [ ! -f "$venv/.iface-$h" ] || [ ! -f "$venv/share/oossim_interfaces/install_manifest.txt" ]; then
+    echo "[venv] building oossim_interfaces into $venv" >&2
+    rm -f "$venv"/.iface-*
+    bash "$OOSSIM_ROOT/scripts/build_interfaces.sh" "$venv" || return 1
+    touch "$venv/.iface-$h" || return 1
+  fi
   h="$(cd "$OOSSIM_ROOT" && cat setup.py setup.cfg package.xml \
        $(find oossim_ros config resource -type f -not -name '*.pyc' | sort) | sha256sum | cut -c1-16)"
   if [ ! -f "$venv/.pkg-$h" ]; then
