@@ -35,7 +35,7 @@ def test_colcon_layout_files():
     assert pkg.find('export/build_type').text == 'ament_python'
     deps = {e.text for e in pkg.findall('exec_depend')}
     for needed in ('rclpy', 'geometry_msgs', 'sensor_msgs', 'std_msgs', 'rosgraph_msgs',
-                   'diagnostic_msgs'):
+                   'diagnostic_msgs', 'oossim_interfaces'):
         assert needed in deps
     setup = (ROOT / 'setup.py').read_text()
     for node in NODES:
