@@ -270,9 +270,15 @@ def test_bag_of_received_plant_record_with_empty_arrays(tmp_path, wire):
 
 @pytest.mark.parametrize('name', TYPES)
 def test_every_type_has_schema_and_hash(name):
-    definition = message_definition(f'oossim_interfaces/msg/{name}')
+    """The bag writer's schema text and RIHS01 (from the installed .json) for each type
+    agree: rosbags' own hash of the types parsed from that text is the same."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    full = f'oossim_interfaces/msg/{name}'
+    definition = message_definition(full)
     assert '\nMSG: std_msgs/Header\n' in definition
-    assert type_hash(f'oossim_interfaces/msg/{name}').startswith('RIHS01_')
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(definition, full))
+    assert type_hash(full) == store.hash_rihs01(full)
 
 
 def test_cmake_exports_name_no_build_machine_paths():
