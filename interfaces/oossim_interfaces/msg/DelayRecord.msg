@@ -1,8 +1,6 @@
-# One control step of delay_channel: the delays the loop actually had.
-# Provisional: fields may still change.
-std_msgs/Header header      # stamp = simulated time of the step
-float64 requested_delay     # s, nominal delay configured for the command path
-float64 command_delay       # s, effective delay of the command (twist) sample released this step
-float64 measurement_delay   # s, effective delay of the measurement (wrench) path, 0 without one
-float64 transport_lag       # s, extra wall-clock lag of the transport (DDS) beyond the modelled delay
-int32 compensation_steps    # control periods the delay compensation shifted the command by
+# delay_channel, one per step: the delays the loop had.
+std_msgs/Header header      # stamp = step k·T; frame_id world
+float64 requested_delay     # s, configured command-path delay µ·T (with its variation this step)
+float64 command_delay       # s, age of the command-path sample output this step (effective delay of the channel)
+float64 measurement_delay   # s, the same for the measurement path (0 without one)
+float64 transport_lag       # s, realtime: the loop's own transport lag, measured and subtracted from the delay (0 in lockstep)

@@ -1,10 +1,7 @@
-# One control step of robot_plant: the facility robot's joint state and contact.
-# Provisional: fields may still change.
-std_msgs/Header header                  # stamp = simulated time of the step
-string[] joint_names                    # joint names, in the order of the arrays below
-float64[] joint_position                # rad, joint angles
-float64[] joint_velocity                # rad/s, joint velocities
-geometry_msgs/Wrench contact_wrench     # N and N*m, contact wrench on the mock-up (world frame)
-int64 command_stamp_ns                  # ns, simulated-time stamp of the command applied this step (-1 if none)
-uint32 late_steps                       # steps so far whose command arrived after its deadline (cumulative)
-uint32 overruns                         # realtime ticks so far that overran their period (cumulative)
+# robot_plant, one per step: ground truth and joint state for the analysis.
+# Joints in the plant's order: arm A1..A6 (rad), carrier x y z (m), yaw pitch roll (rad).
+std_msgs/Header header               # stamp = step k·T; frame_id world
+geometry_msgs/Wrench contact_wrench  # N, N·m: external wrench on the mock-up (contacts + scripted pushes), world axes, torque about its COM
+float64[6] joint_position            # rad or m
+float64[6] joint_velocity            # rad/s or m/s
+float64 command_age                  # s, stamp of this state minus that of the command the controller took for the period that ended here (T: on time)

@@ -1,9 +1,8 @@
-# One control step of tdpa: the time-domain passivity observer and controller.
-# Provisional: fields may still change.
-std_msgs/Header header      # stamp = simulated time of the step
-float64 observed            # J, observed energy W of the delay two-port (passive while W + E_d >= 0)
-float64 dissipated          # J, cumulative energy E_d the passivity controller dissipated
-float64 passivity           # J, W + E_d (>= 0 means the port stayed passive)
-float64 channel             # J, observed energy W_c of the whole channel (delay + controller + robot)
-float64 plant               # J, the robot's share W_p = W_c - (W + E_d)
-float64[6] beta             # damping per axis this step: [0:3] m/(N*s) (force axes), [3:6] rad/(N*m*s) (torque axes)
+# tdpa, one per step: the passivity observer and controller.
+std_msgs/Header header      # stamp = step k·T; frame_id world
+float64 observed            # J, W = Σ T·Fᵀ(v1(k−µ) − v1), the delay port's observed energy
+float64 dissipated          # J, E_d, energy the controller dissipated so far
+float64 passivity           # J, W + E_d (≥ 0: passive)
+float64 channel             # J, W_c = Σ T·Fᵀ(v_m − v1), the whole channel (delay + controller + robot)
+float64 plant               # J, W_p = Σ T·Fᵀ(v_m − v2), the robot's share
+float64[6] beta             # β per axis of the delay-port damper: force axes m/(N·s), torque axes rad/(N·m·s)
