@@ -22,20 +22,16 @@ FT_RAW = Topic('ft_sensor/raw', 'geometry_msgs/msg/WrenchStamped')
 FT_WRENCH = Topic('ft_sensor/wrench', 'geometry_msgs/msg/WrenchStamped')
 SAT_TWIST = Topic('satellite/twist', 'geometry_msgs/msg/TwistStamped')
 SAT_POSE = Topic('satellite/pose', 'geometry_msgs/msg/PoseStamped')
-SAT_ENERGY = Topic('satellite/energy', 'geometry_msgs/msg/Vector3Stamped')
-SAT_DAMPING = Topic('satellite/damping', 'geometry_msgs/msg/Vector3Stamped')
+SAT_RECORD = Topic('satellite/record', 'oossim_interfaces/msg/SatelliteRecord')
 DELAY_TWIST = Topic('delay/twist', 'geometry_msgs/msg/TwistStamped')
 DELAY_WRENCH = Topic('delay/wrench', 'geometry_msgs/msg/WrenchStamped')
-DELAY_INFO = Topic('delay/effective', 'geometry_msgs/msg/Vector3Stamped')
+DELAY_RECORD = Topic('delay/record', 'oossim_interfaces/msg/DelayRecord')
 TDPA_TWIST = Topic('tdpa/twist', 'geometry_msgs/msg/TwistStamped')
-TDPA_ENERGY = Topic('tdpa/energy', 'geometry_msgs/msg/Vector3Stamped')
-TDPA_CHANNEL = Topic('tdpa/channel_energy', 'geometry_msgs/msg/Vector3Stamped')
-TDPA_BETA = Topic('tdpa/beta', 'geometry_msgs/msg/TwistStamped')
-JOINT_STATES = Topic('robot/joint_states', 'sensor_msgs/msg/JointState')
+TDPA_RECORD = Topic('tdpa/record', 'oossim_interfaces/msg/TdpaRecord')
 TCP_POSE = Topic('robot/tcp_pose', 'geometry_msgs/msg/PoseStamped')
 TCP_TWIST = Topic('robot/tcp_twist', 'geometry_msgs/msg/TwistStamped')
 TCP_ACCEL = Topic('robot/tcp_accel', 'geometry_msgs/msg/AccelStamped')
-CONTACT_WRENCH = Topic('robot/contact_wrench', 'geometry_msgs/msg/WrenchStamped')
+PLANT_RECORD = Topic('robot/record', 'oossim_interfaces/msg/PlantRecord')
 ROBOT_STATUS = Topic('robot/status', 'diagnostic_msgs/msg/DiagnosticStatus', latched=True)
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 DIAGNOSTICS = Topic('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
@@ -44,11 +40,31 @@ PARAMETERS = Topic('oossim/parameters', 'std_msgs/msg/String', latched=True)
 # the recorder has matched every writer it sees, so the bag has every step. Not recorded.
 RECORDER_MATCHED = Topic('recorder/matched', 'std_msgs/msg/String', latched=True)
 
+# The float64 fields after the header of every fixed-layout type, in CDR order: what the
+# nodes encode (cdr.encode_stamped) and the analysis decodes, by name.
+LAYOUTS: dict[str, tuple[str, ...]] = {
+    'geometry_msgs/msg/WrenchStamped': ('fx', 'fy', 'fz', 'tx', 'ty', 'tz'),
+    'geometry_msgs/msg/TwistStamped': ('vx', 'vy', 'vz', 'wx', 'wy', 'wz'),
+    'geometry_msgs/msg/AccelStamped': ('ax', 'ay', 'az', 'alpha_x', 'alpha_y', 'alpha_z'),
+    'geometry_msgs/msg/Vector3Stamped': ('x', 'y', 'z'),
+    'geometry_msgs/msg/PoseStamped': ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw'),
+    'oossim_interfaces/msg/SatelliteRecord': ('kinetic_energy', 'observed_energy',
+                                              'dissipated_energy', 'beta_translation',
+                                              'beta_rotation'),
+    'oossim_interfaces/msg/DelayRecord': ('requested_delay', 'command_delay',
+                                          'measurement_delay', 'transport_lag'),
+    'oossim_interfaces/msg/TdpaRecord': ('observed', 'dissipated', 'passivity', 'channel',
+                                         'plant', 'beta_fx', 'beta_fy', 'beta_fz', 'beta_tx',
+                                         'beta_ty', 'beta_tz'),
+    'oossim_interfaces/msg/PlantRecord': ('fx', 'fy', 'fz', 'tx', 'ty', 'tz',
+                                          *(f'q{i}' for i in range(1, 7)),
+                                          *(f'qd{i}' for i in range(1, 7)), 'command_age'),
+}
+
 # Everything the recorder stores by default.
-ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_ENERGY, SAT_DAMPING, DELAY_TWIST,
-       DELAY_INFO, DELAY_WRENCH, TDPA_TWIST, TDPA_ENERGY, TDPA_CHANNEL,
-       TDPA_BETA, JOINT_STATES, TCP_POSE,
-       TCP_TWIST, TCP_ACCEL, CONTACT_WRENCH, ROBOT_STATUS, CLOCK, DIAGNOSTICS, PARAMETERS]
+ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_RECORD, DELAY_TWIST, DELAY_RECORD,
+       DELAY_WRENCH, TDPA_TWIST, TDPA_RECORD, TCP_POSE, TCP_TWIST, TCP_ACCEL, PLANT_RECORD,
+       ROBOT_STATUS, CLOCK, DIAGNOSTICS, PARAMETERS]
 # Published exactly once per simulation step (lockstep).
 # (delay/wrench only exists when delay_channel.measurement_path is on)
 PER_STEP = [t for t in ALL if t not in (DIAGNOSTICS, PARAMETERS, DELAY_WRENCH, ROBOT_STATUS)]

@@ -108,3 +108,39 @@ def test_stamp_of_reads_headers_and_clocks():
     assert cdr.stamp_of(cdr.encode_stamped(STAMP, 'world', [1.0] * 6)) == STAMP
     with pytest.raises(cdr.CdrError):
         cdr.stamp_of(b'\x00\x01\x00\x00\x01')
+
+
+@pytest.mark.parametrize('type_name', ['SatelliteRecord', 'DelayRecord', 'TdpaRecord',
+                                       'PlantRecord'])
+def test_records_match_rclpy(type_name):
+    """The records are a header and float64s: encode_stamped writes them as rclpy does, in
+    the order topics.LAYOUTS names their fields."""
+    import oossim_interfaces.msg as records
+    from oossim_ros import topics
+    names = topics.LAYOUTS[f'oossim_interfaces/msg/{type_name}']
+    values = [0.5 * (i + 1) * (-1) ** i for i in range(len(names))]
+    m = getattr(records, type_name)()
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(STAMP, 1_000_000_000)
+    m.header.frame_id = 'world'
+    flat = []
+
+    def fill(msg):
+        for field in msg.get_fields_and_field_types():
+            if field == 'header':
+                continue
+            v = getattr(msg, field)
+            if hasattr(v, 'get_fields_and_field_types'):
+                fill(v)
+            elif hasattr(v, '__len__'):
+                setattr(msg, field, values[len(flat):len(flat) + len(v)])
+                flat.extend(values[len(flat):len(flat) + len(v)])
+            else:
+                setattr(msg, field, values[len(flat)])
+                flat.append(values[len(flat)])
+    fill(m)
+    assert flat == values                   # the layout has exactly the message's fields
+    ref = serialize_message(m)
+    ours = cdr.encode_stamped(STAMP, 'world', values)
+    pad0, pad1 = 4 + 12 + 6, 4 + 24            # header 'world', padding to 8
+    assert len(ours) == len(ref) and ours[:pad0] == ref[:pad0] and ours[pad1:] == ref[pad1:]
+    assert deserialize_message(ours, type(m)) == m

@@ -2,9 +2,10 @@
 jitter and loss (hold-last); optionally the measurement path ft_sensor/wrench ->
 delay/wrench likewise."""
 
-from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from oossim_interfaces.msg import DelayRecord
 
-from .. import topics
+from .. import cdr, topics
 from ..delay_line import path_model
 from . import messages
 from .runtime import run
@@ -19,7 +20,7 @@ class DelayChannelNode(StepNode):
         self.measurement = path_model(p, 'measurement_', p['seed'] + 1) \
             if p['measurement_path'] else None
         self.pub = self.output(topics.DELAY_TWIST, TwistStamped)
-        self.info_pub = self.output(topics.DELAY_INFO, Vector3Stamped)
+        self.record_pub = self.output(topics.DELAY_RECORD, DelayRecord)
         self.add_input(topics.SAT_TWIST, TwistStamped, topics.FRAME_WORLD)
         if self.measurement is not None:
             # runs a half step ahead of the command path: the satellite needs the
@@ -42,11 +43,10 @@ class DelayChannelNode(StepNode):
         if m is not None:
             self.counters.update(measurement_lost=m.lost, measurement_held=m.held,
                                  measurement_reordered=m.reordered)
-        # info: x = effective command delay, y = effective measurement delay (s)
         return [(self.pub, messages.twist_msg(out, stamp, topics.FRAME_WORLD)),
-                (self.info_pub, messages.vector3_msg(
-                    c.last_delay * T, (m.last_delay * T) if m is not None else 0.0, 0.0,
-                    stamp, topics.FRAME_WORLD))]
+                (self.record_pub, cdr.encode_stamped(stamp, topics.FRAME_WORLD, [
+                    c.last_mu * T, c.last_delay * T,
+                    (m.last_delay * T) if m is not None else 0.0, 0.0]))]
 
 
 def main():

@@ -12,8 +12,8 @@ import numpy as np
 import yaml
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
+from oossim_interfaces.msg import PlantRecord
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_msgs.msg import String
 
@@ -69,10 +69,9 @@ class RobotPlantNode(OossimNode):
         self.status_pub = self.create_publisher(DiagnosticStatus, topics.ROBOT_STATUS.name,
                                                 writer_qos(topics.ROBOT_STATUS))
         pubs = {}
-        for t, typ in ((topics.CLOCK, Clock), (topics.JOINT_STATES, JointState),
+        for t, typ in ((topics.CLOCK, Clock), (topics.PLANT_RECORD, PlantRecord),
                        (topics.TCP_POSE, PoseStamped), (topics.TCP_TWIST, TwistStamped),
-                       (topics.TCP_ACCEL, AccelStamped),
-                       (topics.CONTACT_WRENCH, WrenchStamped), (topics.FT_RAW, WrenchStamped)):
+                       (topics.TCP_ACCEL, AccelStamped), (topics.FT_RAW, WrenchStamped)):
             pubs[t.name] = self.create_publisher(typ, t.name, writer_qos(t))
         self.pubs = pubs
         self.create_subscription(TwistStamped, topics.TDPA_TWIST.name, self._on_command,
@@ -161,12 +160,11 @@ class RobotPlantNode(OossimNode):
                 messages.accel_msg(pl.tcp_acceleration(), ns, world)),
                (self.pubs[topics.FT_RAW.name],
                 messages.wrench_msg(pl.flange_wrench(), ns, topics.FRAME_SENSOR)),
-               (self.pubs[topics.CONTACT_WRENCH.name],   # ground truth: contacts + push
-                messages.wrench_msg(pl.contact_wrench_world() + self.stepper.push, ns, world)),
-               (self.pubs[topics.JOINT_STATES.name],
-                cdr.encode_joint_state(ns, world, pl.joint_names,
-                                       pl.joint_positions().tolist(),
-                                       pl.joint_velocities().tolist())),
+               (self.pubs[topics.PLANT_RECORD.name], cdr.encode_stamped(ns, world, [
+                   # ground truth: contacts + push; joints; the command's age
+                   *(pl.contact_wrench_world() + self.stepper.push).tolist(),
+                   *pl.joint_positions().tolist(), *pl.joint_velocities().tolist(),
+                   (k - self.stepper.command_step(k)) * self.p['control_period']])),
                (self.pubs[topics.CLOCK.name], cdr.encode_clock(ns))]
         for pub, msg in out:
             pub.publish(msg)
