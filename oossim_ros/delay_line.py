@@ -197,13 +197,18 @@ class DelayModel:
         self._bad = (u >= self._to_good) if self._bad else (u < self._to_bad)
         return self._bad
 
-    def push(self, value: np.ndarray) -> np.ndarray:
-        """Send the input of step k and return the output of step k."""
-        k = self.steps
+    def push(self, value: np.ndarray, step: int | None = None, shorten: int = 0) -> np.ndarray:
+        """Send the input of step k and return the output of step k. ``step``: k when
+        steps may be missing in between (realtime: a node skips to the newest input);
+        ``shorten``: samples taken off the delay this step (the transport's own lag),
+        never below 0."""
+        k = self.steps if step is None else step
         value = np.asarray(value, float)
         if self._out is None:
             self._out = value.copy() if self.fill == 'first' else np.zeros_like(value)
         mu = self.last_mu = self._mu(k)
+        if shorten:
+            mu = max(0, mu - shorten)
         extra = self._extra()
         if self._is_lost():
             self.lost += 1
@@ -212,7 +217,11 @@ class DelayModel:
             self.last_arrival = k + mu + extra
             self._pending.setdefault(self.last_arrival, []).append((k, value.copy()))
         newest, out = self._index, self._out
-        for j, v in self._pending.pop(k, ()):
+        due = self._pending.pop(k, [])
+        if k > self.steps:                 # steps skipped: what arrived meanwhile is due too
+            for a in sorted(a for a in self._pending if a < k):
+                due = self._pending.pop(a) + due
+        for j, v in due:
             if j < self._index:
                 self.reordered += 1
             elif j > newest:

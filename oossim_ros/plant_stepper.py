@@ -333,7 +333,7 @@ class PlantStepper:
     def rate_report(self, now: float) -> dict[str, int]:
         """Wall-clock figures: throughput, loop latency, realtime tick jitter (µs)."""
         wall = now - self._start_wall if self.started else 0.0
-        out = dict(self.timing, wall_time_ms=int(wall * 1000),
+        out = dict(self.timing, wall_time_ms=int(wall * 1000), pipeline_depth=self.depth,
                    steps_per_wall_second=int(self.k / wall) if wall > 0 else 0)
         if self.latencies:
             lat = np.array(self.latencies) * 1e6

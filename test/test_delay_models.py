@@ -165,3 +165,18 @@ def test_step_time():
     us = (time.perf_counter() - t0) / n * 1e6
     print(f'\nDelayModel: {us:.2f} us per step (all options on)')
     assert us < 200
+
+
+def test_missing_steps_and_a_shortened_delay():
+    """realtime: inputs may skip steps (a node takes the newest); what arrived meanwhile is
+    still output in order, and ``shorten`` takes samples off µ, never below 0."""
+    from oossim_ros.delay_line import DelayModel
+    m = DelayModel(5)
+    outs = [m.push(np.array([float(k)]), step=k)[0] for k in (0, 1, 2, 4, 7, 8, 9, 10)]
+    assert outs == [0.0, 0.0, 0.0, 0.0, 2.0, 2.0, 4.0, 4.0]
+    assert m.last_delay == 6            # output 4 at step 10: 2, 3 never came (no 5, 6)
+    s = DelayModel(5)
+    got = [s.push(np.array([float(k)]), shorten=2)[0] for k in range(8)]
+    assert got == [0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0] and s.last_delay == 3
+    z = DelayModel(2)
+    assert [z.push(np.array([float(k)]), shorten=9)[0] for k in range(3)] == [0.0, 1.0, 2.0]

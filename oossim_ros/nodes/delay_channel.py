@@ -1,15 +1,26 @@
 """delay_channel: the loop's latency. Command path v1(k) -> v1(k−µ(k)) with optional drift,
 jitter and loss (hold-last); optionally the measurement path ft_sensor/wrench ->
-delay/wrench likewise."""
+delay/wrench likewise.
+
+realtime: the graph's own transport adds to µ (a command reaches the robot some steps
+after its step). The plant reports each step's command age (robot/record); the channel
+takes the median lag of the last ``LAG_WINDOW`` steps off µ, so the loop's effective
+delay is the configured one whenever that is larger."""
+
+import statistics
+from collections import deque
 
 from geometry_msgs.msg import TwistStamped, WrenchStamped
-from oossim_interfaces.msg import DelayRecord
+from oossim_interfaces.msg import DelayRecord, PlantRecord
 
 from .. import cdr, topics
 from ..delay_line import path_model
 from . import messages
 from .runtime import run
 from .step_node import StepNode
+
+LAG_WINDOW = 50        # plant steps the transport lag estimate is the median of
+_AGE = len(topics.LAYOUTS[topics.PLANT_RECORD.type]) - 1   # command_age: the last field
 
 
 class DelayChannelNode(StepNode):
@@ -29,13 +40,34 @@ class DelayChannelNode(StepNode):
             self.add_input(topics.FT_WRENCH, WrenchStamped, topics.FRAME_WORLD,
                            group='measurement',
                            compute=self.compute_measurement)
+        self.period_ns = int(round(p['control_period'] * 1e9))
+        self.realtime = p['timing'] == 'realtime'
+        self._ages: deque[int] = deque(maxlen=LAG_WINDOW)
+        self.lag = 0                       # samples of transport lag taken off µ
+        if self.realtime:
+            self.create_subscription(PlantRecord, topics.PLANT_RECORD.name, self._on_plant,
+                                     self.input_qos(topics.PLANT_RECORD), raw=True)
+
+    def _on_plant(self, data: bytes) -> None:
+        """The age of the command the plant applied, in steps: 1 is on time (the command
+        of the step before), each step more is transport lag."""
+        try:
+            age = messages.read_fields(data, _AGE + 1)[_AGE]
+        except cdr.CdrError:
+            return
+        if 0 <= age < 10.0:
+            self._ages.append(int(round(age / self.p['control_period'])))
+            self.lag = max(0, int(statistics.median_low(self._ages)) - 1)
+
+    def _step(self, stamp: int) -> int | None:
+        return stamp // self.period_ns if self.realtime else None
 
     def compute_measurement(self, stamp, values):
-        out = self.measurement.push(values[topics.FT_WRENCH.name])
+        out = self.measurement.push(values[topics.FT_WRENCH.name], self._step(stamp))
         return [(self.wrench_pub, messages.wrench_msg(out, stamp, topics.FRAME_WORLD))]
 
     def compute(self, stamp, values):
-        out = self.command.push(values[topics.SAT_TWIST.name])
+        out = self.command.push(values[topics.SAT_TWIST.name], self._step(stamp), self.lag)
         T = self.p['control_period']
         c, m = self.command, self.measurement
         self.counters.update(command_lost=c.lost, command_held=c.held,
@@ -46,7 +78,7 @@ class DelayChannelNode(StepNode):
         return [(self.pub, messages.twist_msg(out, stamp, topics.FRAME_WORLD)),
                 (self.record_pub, cdr.encode_stamped(stamp, topics.FRAME_WORLD, [
                     c.last_mu * T, c.last_delay * T,
-                    (m.last_delay * T) if m is not None else 0.0, 0.0]))]
+                    (m.last_delay * T) if m is not None else 0.0, self.lag * T]))]
 
 
 def main():

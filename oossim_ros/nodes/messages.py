@@ -29,6 +29,11 @@ def read(data: bytes, msg_type) -> cdr.Stamped:
     return cdr.decode_stamped(data, FIELD_COUNT[msg_type])
 
 
+def read_fields(data: bytes, n: int) -> np.ndarray:
+    """The first ``n`` float64 fields of a raw stamped message (CdrError if malformed)."""
+    return cdr.decode_stamped(data, n).values
+
+
 def pose_quaternion(values: np.ndarray) -> np.ndarray:
     """PoseStamped fields -> attitude (w, x, y, z)."""
     return values[[6, 3, 4, 5]]
