@@ -99,6 +99,7 @@ class PlantStepper:
         self._stop_steps = 0
         self._retries = 0
         self._t0 = self._start_wall = self._last_progress = self._last_command = 0.0
+        self._finish_wall: float | None = None     # when the last step was done
         self._sent_at: dict[int, float] = {}      # state -> wall time first sent
         self.latencies: list[float] = []          # state k sent -> command k in, s
         self.ticks: list[float] = []              # realtime tick times
@@ -225,6 +226,11 @@ class PlantStepper:
         self.k += 1
         self._snapshot()
         self._publish(now)
+        self._note_finish(now)
+
+    def _note_finish(self, now: float) -> None:
+        if self._finish_wall is None and self.finished:
+            self._finish_wall = now
 
     def _fill(self, now: float) -> None:
         """Lockstep: advance as far as the applied commands and the depth allow."""
@@ -256,6 +262,7 @@ class PlantStepper:
         self._retries = 0
         self._last_progress = now
         self.counters['steps'] = self.c
+        self._note_finish(now)
         self.sink.step_done(self.c)
 
     def _step_realtime(self, now: float) -> None:
@@ -332,7 +339,8 @@ class PlantStepper:
 
     def rate_report(self, now: float) -> dict[str, int]:
         """Wall-clock figures: throughput, loop latency, realtime tick jitter (µs)."""
-        wall = now - self._start_wall if self.started else 0.0
+        end = now if self._finish_wall is None else self._finish_wall
+        wall = end - self._start_wall if self.started else 0.0
         out = dict(self.timing, wall_time_ms=int(wall * 1000), pipeline_depth=self.depth,
                    steps_per_wall_second=int(self.k / wall) if wall > 0 else 0)
         if self.latencies:

@@ -215,3 +215,18 @@ def test_lockstep_finishes_when_every_command_is_in():
     run_lockstep(s, sink, order_seed=3)
     assert s.k == 10 and s.c == 10 and s.finished
     assert [k for k, _ in sink.states] == list(range(11))
+
+
+def test_realtime_keeps_the_wall_clock_and_reports_it():
+    """Ticks every 1.3 periods: every due step runs, simulated time stays with the wall
+    clock (state k at t0 + k·T), and the rate report counts the run to its last step."""
+    s, sink = make(carrier(0), 0, steps=100, timing='realtime', realtime_max_catchup=10)
+    s.start(5.0)
+    now = 5.0
+    while not s.finished:
+        now += 1.3 * T
+        s.on_tick(now)
+        assert s.k == min(100, int((now - 5.0) / T + 1e-9))
+    report = s.rate_report(now + 3.0)          # shutdown later does not count
+    assert report['wall_time_ms'] == int((now - 5.0) * 1000)
+    assert s.timing['overruns'] == 0 and s.timing['skipped_steps'] == 0

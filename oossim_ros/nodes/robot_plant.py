@@ -82,6 +82,7 @@ class RobotPlantNode(OossimNode):
                                  self._on_recorder_matched, qos_for(topics.RECORDER_MATCHED))
         self._startup_deadline = time.monotonic() + p['startup_timeout']
         self._ready_since = None
+        self._next_wait_log = time.monotonic() + 1.0
         self._timer = self.create_timer(0.01, self._on_startup_tick)
 
     # --- start-up -----------------------------------------------------------------
@@ -120,17 +121,29 @@ class RobotPlantNode(OossimNode):
     def _on_recorder_matched(self, msg: String):
         self._recorder_matched = yaml.safe_load(msg.data) or {}
 
+    def _waiting_for(self) -> str:
+        missing = sorted(set(self._wait_for) - set(self.get_node_names()))
+        if missing:
+            return f"nodes {', '.join(missing)}"
+        if self._recorder_matched is None and 'recorder' in self._wait_for:
+            return 'the recorder'
+        return f"the recorder to match {', '.join(self._recorder_unmatched()) or 'the loop'}"
+
     def _on_startup_tick(self):
         now = time.monotonic()
+        if self.finished:
+            return
         if not self._graph_ready():
             self._ready_since = None
             if now > self._startup_deadline:
-                missing = sorted(set(self._wait_for) - set(self.get_node_names()))
-                unmatched = self._recorder_unmatched()
-                self.get_logger().error(f'graph incomplete after startup_timeout; '
-                                        f'missing nodes: {missing}; topics the recorder has '
-                                        f'not matched: {unmatched}')
+                self.get_logger().error(f'graph incomplete after startup_timeout '
+                                        f"({self.p['startup_timeout']:g} s): still waiting for "
+                                        f'{self._waiting_for()}')
+                self._timer.cancel()
                 self.exit_code, self.finished = 3, True
+            elif now >= self._next_wait_log:
+                self.get_logger().info(f'waiting for {self._waiting_for()}')
+                self._next_wait_log = now + 2.0
             return
         if self._ready_since is None:
             self._ready_since = now
@@ -139,6 +152,11 @@ class RobotPlantNode(OossimNode):
         self._timer.cancel()
         self.working = True
         self._publish_status(0)
+        cfg = self.stepper.cfg
+        steps = 'until stopped' if cfg.total_steps is None else f'{cfg.total_steps} steps'
+        mode = (f'lockstep, pipeline depth {self.stepper.depth}' if cfg.timing == 'lockstep'
+                else 'realtime')
+        self.get_logger().info(f'step 0: running {steps} of {cfg.period * 1e3:g} ms ({mode})')
         self.stepper.start(time.monotonic())
         period = 0.01 if self.p['timing'] == 'lockstep' else self.p['control_period']
         self._timer = self.create_timer(period, self._on_tick)
@@ -225,6 +243,14 @@ class RobotPlantNode(OossimNode):
 
     def on_shutdown(self):
         self.timing.update(self.stepper.rate_report(time.monotonic()))
+        if self.stepper.started:
+            t = self.timing
+            self.get_logger().info(
+                f"{'finished' if self.stepper.finished else 'stopped'}: {self.stepper.c} steps "
+                f"in {t['wall_time_ms'] / 1e3:.1f} s ({t['steps_per_wall_second']} steps per "
+                f"wall second; retries {self.counters['lockstep_retries']}, misses "
+                f"{self.counters['lockstep_misses']}, held commands "
+                f"{self.counters['held_commands']})")
         self.maybe_publish_diagnostics(self.stepper.k * self.period_ns, force=True)
 
 

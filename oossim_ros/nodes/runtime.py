@@ -251,6 +251,8 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
         ex = make_executor(executor)
         for node in nodes:
             ex.add_node(node)
+            if hasattr(node, 'log_ready'):
+                node.log_ready()
         profile_dir = os.environ.get('OOSSIM_PROFILE')   # cProfile of the spin loop
         profiler = None
         if profile_dir:

@@ -64,7 +64,9 @@ class StepNode(OossimNode):
             self.counters['stale_inputs'] = sum(x.sync.stale for x in self._groups.values())
             for stamp, values in done:
                 if values:
-                    self.working = True
+                    if not self.working:
+                        self.working = True
+                        self.get_logger().info(f'first step (stamp {stamp * 1e-9:g} s)')
                     out = g.cache[stamp] = g.compute(stamp, values)
                     if len(g.cache) > REMEMBERED:
                         del g.cache[next(iter(g.cache))]
@@ -88,3 +90,12 @@ class StepNode(OossimNode):
         last = [g.sync.last_stamp for g in self._groups.values() if g.sync.last_stamp is not None]
         if last:
             self.maybe_publish_diagnostics(max(last), force=True)
+            rejected = sum(v for k, v in self.counters.items() if k.startswith('rejected'))
+            self.get_logger().info(f'stopped after stamp {max(last) * 1e-9:g} s '
+                                   f'({rejected} inputs rejected)')
+        else:
+            self.get_logger().info('stopped before any step (its inputs never came)')
+
+    def log_ready(self) -> None:
+        inputs = sorted(s for g in self._groups.values() for s in g.slots)
+        self.get_logger().info(f"ready; waiting for {', '.join(inputs)}")
