@@ -232,7 +232,9 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'identical at every depth', -1, 100),
         _d('duration', 2.0, 'simulated duration of the run; 0 runs until stopped', 0, 1e6, 's'),
         _i('substeps', 2, 'physics steps per control period', 1, 100),
-        _d('lockstep_timeout', 0.2, 'wall time to wait for a step command before re-sending',
+        _d('lockstep_timeout', 0.5, 'wall time to wait for a step command before re-sending it '
+           '(a loss; a loop slower than this for a moment, e.g. CPU taken by a process '
+           'starting, is answered from cache and changes nothing)',
            1e-3, 60, 's'),
         _i('lockstep_max_retries', 4, 're-sends of a step before advancing with the held command',
            0, 1000),

@@ -81,6 +81,7 @@ class RecorderNode(OossimNode):
                 message_class(t.type), t.name, callback, qos_for(t, depth=RECORDER_DEPTH),
                 raw=True)
         self.counters.update(messages=0, repeats_dropped=0)
+        self.drains_until_quiet = True
         self.get_logger().info(f"recording {len(chosen)} topics into {p['bag_dir']}")
         self._matched_pub = self.create_publisher(String, topics.RECORDER_MATCHED.name,
                                                   qos_for(topics.RECORDER_MATCHED))

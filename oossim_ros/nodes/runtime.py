@@ -16,6 +16,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -68,7 +69,21 @@ def _descriptor(spec) -> ParameterDescriptor:
 
 
 class OossimNode(Node):
-    """Base node: declares and validates its table in parameters.NODE_PARAMETERS."""
+    """Base node: declares and validates its table in parameters.NODE_PARAMETERS.
+
+    Its publishers and subscriptions have no QoS event handlers (rclpy gives each two by
+    default, incompatible QoS and type warnings): with the EventsExecutor they meet
+    rmw_fastrtps' AB-BA lock between the reader and the event mutex (ros2/rmw_fastrtps#890,
+    fixed upstream after Jazzy), and they cost a wake-up per graph change."""
+
+    def create_publisher(self, *args, **kwargs):
+        kwargs.setdefault('event_callbacks', PublisherEventCallbacks(use_default_callbacks=False))
+        return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args, **kwargs):
+        kwargs.setdefault('event_callbacks',
+                          SubscriptionEventCallbacks(use_default_callbacks=False))
+        return super().create_subscription(*args, **kwargs)
 
     def __init__(self, name: str):
         super().__init__(name, automatically_declare_parameters_from_overrides=False)
@@ -85,6 +100,7 @@ class OossimNode(Node):
                                                writer_qos(topics.DIAGNOSTICS))
         self._last_diag_ns: int | None = None
         self.working = False     # set once the node computed its first step
+        self.drains_until_quiet = False   # at the stop: take messages until none come
         self.create_subscription(String, topics.PARAMETERS.name, self._check_graph,
                                  LATCHED_QOS)
 
@@ -187,6 +203,27 @@ def _drain(ex, seconds: float = 0.2) -> None:
         ex.spin_once(timeout_sec=0.01)
 
 
+# A recorder stopped together with the graph (Ctrl-C in every terminal) still has a
+# backlog the writers re-send while they wait for its acknowledgements (ACK_TIMEOUT_S):
+# it keeps taking messages until none came for QUIET_S, at most DRAIN_LIMIT_S.
+QUIET_S, DRAIN_LIMIT_S = 0.5, 6.0
+
+
+def _drain_until_quiet(ex, nodes: list[OossimNode]) -> None:
+    counted = [n for n in nodes if n.drains_until_quiet]
+    if not counted:
+        return
+    end = time.monotonic() + DRAIN_LIMIT_S
+    last, quiet_since = None, time.monotonic()
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.02)
+        now_count = sum(n.counters.get('messages', 0) for n in counted)
+        if now_count != last:
+            last, quiet_since = now_count, time.monotonic()
+        elif time.monotonic() - quiet_since >= QUIET_S:
+            return
+
+
 # Fast DDS profile with a 50 ms writer heartbeat (see the file); Fast DDS reads it when
 # the first participant is created.
 FASTDDS_PROFILE = Path(__file__).with_name('fastdds_profile.xml')
@@ -263,6 +300,8 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
             while not stop and not any(n.finished for n in nodes):
                 ex.spin_once(timeout_sec=0.05)
             _drain(ex)                         # messages still in flight in this process
+            if len(nodes) == 1:
+                _drain_until_quiet(ex, nodes)
             if profiler is not None:
                 profiler.disable()
                 profiler.dump_stats(os.path.join(profile_dir, f'{nodes[-1].get_name()}.prof'))

@@ -1,0 +1,142 @@
+"""The ROS user's path with the real ROS 2 Jazzy CLI (../shared/tools/ros2cli-jazzy):
+run_sim with `ros2` on PATH, the six nodes started by hand with `ros2 run`, and
+`ros2 topic echo` joining a running graph. Skipped when the CLI sources are not here."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+import ros2cli
+from bag_io import per_step, read_topics
+from conftest import ROOT, next_domain_id, run_graph
+from oossim_ros import topics
+from test_graph_e2e import processes_in_domain
+
+PER_STEP = ['/' + t.name.lstrip('/') for t in topics.PER_STEP]
+NODES = ['recorder', 'ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa', 'robot_plant']
+
+
+@pytest.fixture(scope='module')
+def cli_bin():
+    b = ros2cli.ensure()
+    if b is None:
+        pytest.skip(f'the real ros2 CLI is not here ({ros2cli.SOURCE}); set OOSSIM_ROS2CLI')
+    return b
+
+
+def cli_env(cli_bin, domain: int) -> dict[str, str]:
+    env = ros2cli.env_with_cli(os.environ, cli_bin)
+    env.update(ROS_DOMAIN_ID=str(domain), OOSSIM_DOMAIN_ID=str(domain),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', RCUTILS_COLORIZED_OUTPUT='0')
+    return env
+
+
+def assert_complete(bag: Path, steps: int) -> dict:
+    data = read_topics(bag)
+    for name in PER_STEP:
+        assert len(data[name]) == steps + 1, (name, len(data[name]))
+    return data
+
+
+def test_run_sim_with_ros2_on_path(cli_bin, tmp_path):
+    domain = next_domain_id()
+    env = cli_env(cli_bin, domain)
+    assert subprocess.run(['bash', '-c', 'command -v ros2'], env=env,
+                          capture_output=True).returncode == 0
+    r = run_graph(['--duration', '0.3', '--out', tmp_path / 'bag'], env, 240)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == str(tmp_path / 'bag')
+    assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
+    assert_complete(tmp_path / 'bag', 300)
+    assert processes_in_domain(domain) == []
+
+
+def test_six_nodes_started_by_hand_with_ros2_run(cli_bin, tmp_path):
+    """As the README shows: one `ros2 run oossim_ros NODE --ros-args --params-file
+    config/contact.yaml` per terminal (the recorder with -p bag_dir:=DIR); the plant ends
+    after the scenario's duration, Ctrl-C in each other terminal (SIGINT to its process
+    group) stops it; every step is in the bag once, the same data as run_sim's."""
+    domain = next_domain_id()
+    env = cli_env(cli_bin, domain)
+    bag = tmp_path / 'hand'
+    procs = {}
+    try:
+        for name in NODES:
+            extra = ['-p', f'bag_dir:={bag}'] if name == 'recorder' else []
+            procs[name] = subprocess.Popen(
+                ['ros2', 'run', 'oossim_ros', name, '--ros-args', '--params-file',
+                 str(ROOT / 'config/contact.yaml'), *extra], env=env, cwd=tmp_path,
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, process_group=0)
+        out, _ = procs['robot_plant'].communicate(timeout=180)
+        assert procs['robot_plant'].returncode == 0, out
+        assert 'finished: 1000 steps' in out
+        t0 = time.monotonic()
+        for name in NODES[:-1]:
+            os.killpg(procs[name].pid, signal.SIGINT)      # Ctrl-C in its terminal
+        for name in NODES[:-1]:
+            out, _ = procs[name].communicate(timeout=30)
+            assert procs[name].returncode == 0, (name, out)
+        assert time.monotonic() - t0 < 10
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.communicate()
+    assert processes_in_domain(domain) == []
+    hand = assert_complete(bag, 1000)
+    ref = run_graph(['--out', tmp_path / 'ref'], dict(os.environ,
+                                                        OOSSIM_DOMAIN_ID=str(next_domain_id())))
+    assert ref.returncode == 0, ref.stderr
+    again = read_topics(tmp_path / 'ref')
+    for name in PER_STEP:
+        assert per_step(hand[name]) == per_step(again[name]), name
+
+
+def test_topic_echo_joining_a_lockstep_run_changes_nothing(cli_bin, tmp_path):
+    """`ros2 topic echo` joining mid-run: no re-sent step, the data of a run without it."""
+    domain = next_domain_id()
+    env = cli_env(cli_bin, domain)
+    bag = tmp_path / 'observed'
+    run = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '6',
+                            '--seed', '5', '--out', str(bag)], env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, process_group=0)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and \
+                sum(f.stat().st_size for f in bag.glob('*.mcap')) < 2e5:
+            time.sleep(0.1)                       # the loop is stepping
+        echoes = []
+        for topic, msg_type in (('/tdpa/twist', 'geometry_msgs/msg/TwistStamped'),
+                                ('/robot/tcp_pose', 'geometry_msgs/msg/PoseStamped'),
+                                ('/satellite/pose', 'geometry_msgs/msg/PoseStamped')):
+            echoes.append(subprocess.Popen(
+                ['ros2', 'topic', 'echo', '--no-daemon', topic, msg_type],
+                env=dict(env, PYTHONUNBUFFERED='1'), stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE, text=True, process_group=0))
+            time.sleep(2.0)
+        time.sleep(3.0)
+        for e in echoes:
+            os.killpg(e.pid, signal.SIGINT)
+        outs = [e.communicate(timeout=30)[0] for e in echoes]
+        out, err = run.communicate(timeout=240)
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGKILL)
+            run.communicate()
+    assert run.returncode == 0, err
+    assert all('stamp:' in o for o in outs), [o[-300:] for o in outs]
+    data = assert_complete(bag, 6000)
+    plant = [m for _, m, _ in data['/diagnostics'] if m.status[0].name == 'robot_plant'][-1]
+    assert {kv.key: kv.value for kv in plant.status[0].values}['lockstep_retries'] == '0'
+    clean = run_graph(['--duration', '6', '--seed', '5', '--out', tmp_path / 'clean'],
+                      dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())))
+    assert clean.returncode == 0, clean.stderr
+    ref = read_topics(tmp_path / 'clean')
+    for name in PER_STEP:
+        assert per_step(data[name]) == per_step(ref[name]), name
