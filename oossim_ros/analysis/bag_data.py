@@ -10,7 +10,9 @@
   the chunk, messages of a missing or cut-off index) is found by scanning the gaps;
 * consecutive chunks are decompressed by two worker threads into one buffer per batch
   (~32 MiB; the next batch while the current one is decoded);
-* for the fixed-layout types (:data:`FIXED_LAYOUT`) the records of one channel in one batch
+* for the fixed-layout types (:data:`FIXED_LAYOUT`, from ``topics.LAYOUTS``: the stamped
+  geometry_msgs types, Clock and the graph's ``oossim_interfaces`` records, a header and
+  float64s only) the records of one channel in one batch
   are gathered in one numpy fancy-indexing step (offset = message index entry) and viewed
   through a structured dtype (record header, CDR encapsulation, ``header.stamp``,
   ``frame_id``, float64s; CDR alignment relative to the byte after the 4-byte encapsulation
@@ -45,6 +47,8 @@ from typing import Any
 
 import numpy as np
 
+from .. import topics as _topics
+
 __all__ = ['BagData', 'BagError', 'FIXED_LAYOUT', 'read_bag']
 
 MAGIC = b'\x89MCAP0\r\n'
@@ -64,17 +68,33 @@ _BATCH_BYTES = 32 << 20    # decode chunks in batches of about this many (uncomp
 _AHEAD_BYTES = 64 << 20    # decompress at most this much ahead
 _WORKERS = 2               # decompression threads (zstd/lz4/crc32 release the GIL)
 
-# type -> column names of values(); the CDR holds the float64s in this order except where
-# _REORDER says otherwise.
-FIXED_LAYOUT: dict[str, tuple[str, ...]] = {
-    'geometry_msgs/msg/WrenchStamped': ('fx', 'fy', 'fz', 'tx', 'ty', 'tz'),
-    'geometry_msgs/msg/TwistStamped': ('vx', 'vy', 'vz', 'wx', 'wy', 'wz'),
-    'geometry_msgs/msg/AccelStamped': ('ax', 'ay', 'az', 'alpha_x', 'alpha_y', 'alpha_z'),
-    'geometry_msgs/msg/Vector3Stamped': ('x', 'y', 'z'),
+# Analysis-facing column order of values() where it differs from the CDR order of
+# topics.LAYOUTS (the one table of message layouts): a pose's quaternion comes w first, as
+# everywhere in the analysis (rotation.py, energy.rotation_matrices, fidelity); the CDR has
+# x y z w.
+_COLUMNS: dict[str, tuple[str, ...]] = {
     'geometry_msgs/msg/PoseStamped': ('x', 'y', 'z', 'qw', 'qx', 'qy', 'qz'),
-    'rosgraph_msgs/msg/Clock': (),
 }
-_REORDER = {'geometry_msgs/msg/PoseStamped': [0, 1, 2, 6, 3, 4, 5]}  # CDR: x y z qx qy qz qw
+
+
+def _layouts() -> tuple[dict[str, tuple[str, ...]], dict[str, list[int]]]:
+    layout: dict[str, tuple[str, ...]] = {}
+    reorder: dict[str, list[int]] = {}
+    for typ, cdr in _topics.LAYOUTS.items():
+        cols = _COLUMNS.get(typ, cdr)
+        if sorted(cols) != sorted(cdr):
+            raise AssertionError(f'{typ}: columns {cols} are not a permutation of the CDR '
+                                 f'fields {cdr}')
+        layout[typ] = tuple(cols)
+        if tuple(cols) != tuple(cdr):
+            reorder[typ] = [cdr.index(c) for c in cols]   # column j = CDR value reorder[j]
+    layout['rosgraph_msgs/msg/Clock'] = ()
+    return layout, reorder
+
+
+# type -> column names of values(): topics.LAYOUTS, reordered as _COLUMNS says (_REORDER:
+# the CDR index of each column).
+FIXED_LAYOUT, _REORDER = _layouts()
 _NO_HEADER = frozenset({'rosgraph_msgs/msg/Clock'})  # clock: builtin_interfaces/Time first
 
 
@@ -999,13 +1019,24 @@ class BagData:
         """float64 (n, k) for the fixed-layout types, columns as in :data:`FIXED_LAYOUT`.
 
         WrenchStamped fx fy fz tx ty tz; TwistStamped / AccelStamped linear xyz, angular
-        xyz; Vector3Stamped x y z; PoseStamped x y z qw qx qy qz; Clock: shape (n, 0).
+        xyz; Vector3Stamped x y z; PoseStamped x y z qw qx qy qz; the oossim_interfaces
+        records their fields in message order (``topics.LAYOUTS``); Clock: shape (n, 0).
+        :meth:`column` gives a column's index by name.
         """
         d = self._get(topic)
         if not d['fixed']:
             raise TypeError(f'values() needs a fixed-layout type ({", ".join(FIXED_LAYOUT)}); '
                             f'{self._resolve(topic)} is {d["type"]}: use messages()')
         return d['values']
+
+    def column(self, topic: str, name: str) -> int:
+        """Index of the column ``name`` of :meth:`values` (e.g. ``'passivity'``)."""
+        d = self._get(topic)
+        cols = FIXED_LAYOUT.get(d['type'], ())
+        if name not in cols:
+            raise KeyError(f'{self._resolve(topic)} ({d["type"]}) has no column {name!r}; '
+                           f'columns: {", ".join(cols) or "(none)"}')
+        return cols.index(name)
 
     def frame_id(self, topic: str) -> str:
         """``header.frame_id`` of the first message (by log time); '' if none or no header."""
