@@ -1,7 +1,8 @@
 """Contact events of a recorded run: detection and per-event impulse, speeds, energies.
 
-Force source: ``/robot/contact_wrench`` (ground truth: MuJoCo contacts + scripted pushes;
-its sample k is the mean force over [(k−1)T, kT]); if missing, ``/ft_sensor/wrench``
+Force source: ``/robot/record`` fx … tz (the plant's ground truth: MuJoCo contacts +
+scripted pushes; its sample k is the mean force over [(k−1)T, kT]); if missing,
+``/ft_sensor/wrench``
 with thresholds above its noise. Detection on ‖f‖: an event starts above ``on_N`` and
 ends below ``off_N`` (hysteresis); events closer than ``min_gap_s`` are merged.
 
@@ -21,8 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from .energy import (MissingTopic, control_period, join, kinetic_energy, present, seconds,
-                     series)
+from .. import topics as graph_topics
+from .energy import (WRENCH_FIELDS, MissingTopic, bag_name, columns, control_period, join,
+                     kinetic_energy, present, seconds, series)
 
 GROUND_TRUTH_ON_N = 1.0      # ground truth has no noise: a low threshold suffices
 GROUND_TRUTH_OFF_N = 0.5
@@ -130,35 +132,37 @@ def analyze_contacts(bag: Any, params: dict[str, dict[str, Any]]
     """(figures, series for plots, notes) of the contact section."""
     notes: list[str] = []
     period = control_period(params)
-    if present(bag, '/robot/contact_wrench'):
-        source = '/robot/contact_wrench'
+    truth, measured = graph_topics.PLANT_RECORD, graph_topics.FT_WRENCH
+    if present(bag, truth):
+        source = truth
         th = Thresholds(GROUND_TRUTH_ON_N, GROUND_TRUTH_OFF_N)
-    elif present(bag, '/ft_sensor/wrench'):
-        source = '/ft_sensor/wrench'
+    elif present(bag, measured):
+        source = measured
         sigma = float(params['ft_sensor']['noise_force_std'])
         th = Thresholds(max(GROUND_TRUTH_ON_N, NOISE_SIGMAS_ON * sigma),
                         max(GROUND_TRUTH_OFF_N, NOISE_SIGMAS_OFF * sigma))
-        notes.append('contacts: /robot/contact_wrench missing; events from /ft_sensor/wrench '
+        notes.append(f'contacts: {bag_name(truth)} missing; events from {bag_name(measured)} '
                      f'(on {th.on_N:.3g} N, off {th.off_N:.3g} N)')
     else:
-        raise MissingTopic(['/robot/contact_wrench', '/ft_sensor/wrench'])
-    s, w = series(bag, source)
+        raise MissingTopic([truth, measured])
+    s, w = series(bag, source, *WRENCH_FIELDS)
     t = seconds(s)
     events = detect_events(t, np.linalg.norm(w[:, :3], axis=1), th)
-    out: dict[str, Any] = {'source': source, 'on_threshold_N': th.on_N,
+    out: dict[str, Any] = {'source': bag_name(source), 'on_threshold_N': th.on_N,
                            'off_threshold_N': th.off_N, 'min_gap_s': th.min_gap_s,
                            'count': len(events), 'events': []}
     ser = {'force.source': (t, w[:, :3])}
-    have_v = present(bag, '/satellite/twist')
+    have_v = present(bag, graph_topics.SAT_TWIST)
     if not have_v:
-        notes.append('contacts: /satellite/twist missing; speeds and energies skipped')
+        notes.append(f'contacts: {bag_name(graph_topics.SAT_TWIST)} missing; speeds and '
+                     'energies skipped')
     else:
         sat = params['satellite_dynamics']
-        if present(bag, '/satellite/pose'):
-            vs, (tw, pose) = join(bag, '/satellite/twist', '/satellite/pose')
-            quat = pose[:, 3:7]
+        if present(bag, graph_topics.SAT_POSE):
+            vs, (tw, pose) = join(bag, graph_topics.SAT_TWIST, graph_topics.SAT_POSE)
+            quat = pose[:, columns(graph_topics.SAT_POSE, 'qw', 'qx', 'qy', 'qz')]
         else:
-            vs, tw = series(bag, '/satellite/twist')
+            vs, tw = series(bag, graph_topics.SAT_TWIST)
             quat = None
         tr, rot = kinetic_energy(tw, quat, float(sat['mass']), np.reshape(sat['inertia'], (3, 3)))
         energy = tr + rot

@@ -6,13 +6,17 @@ retry re-sends identical messages). F(k) = ``/ft_sensor/wrench`` is the contact 
 on the mock-up (world axes, torque about the COM), v1(k) = ``/satellite/twist``,
 v2(k) = ``/tdpa/twist``, both [v; ω] in world axes.
 
-* kinetic energy H = ½m‖v‖² + ½ω_bᵀIω_b, ω_b = Rᵀω (R from ``/satellite/pose``);
+* kinetic energy H = ½m‖v‖² + ½ω_bᵀIω_b, ω_b = Rᵀω (R from ``/satellite/pose``),
+  checked against ``/satellite/record`` kinetic_energy;
 * port energy, satellite side Σ T·F(k)ᵀv1(k), robot side Σ T·F(k)ᵀv2(k); their
   difference is what the delay two-port absorbed (= W + E_d of the TDPA);
-* integrator: E_obs, dissipated = ``/satellite/energy`` y, z;
-* TDPA: W, E_d, W + E_d = ``/tdpa/energy``; passivity proof = min_t (W + E_d);
-  channel (delay + controller + robot, measured twist) W_c, robot share W_p =
-  ``/tdpa/channel_energy`` x, y; min_t W_c.
+* integrator: E_obs, dissipated = ``/satellite/record`` observed_energy,
+  dissipated_energy;
+* TDPA: W, E_d, W + E_d = ``/tdpa/record`` observed, dissipated, passivity; passivity
+  proof = min_t (W + E_d); channel (delay + controller + robot, measured twist) W_c, robot
+  share W_p = ``/tdpa/record`` channel, plant; min_t W_c.
+Topics are named by ``oossim_ros.topics`` (a ``Topic`` or a bag name); record fields by
+their names in ``topics.LAYOUTS`` (:func:`columns`).
 Pure (no ROS imports); figures carry their unit in the key (``_J``, ``_s``).
 """
 
@@ -23,7 +27,10 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .. import topics as graph_topics
 from ..parameters import NODE_PARAMETERS, defaults
+from ..topics import Topic
+from .bag_data import FIXED_LAYOUT
 
 NS_PER_S = 1e9
 PASSIVITY_TOLERANCE_J = 1e-12   # |W + E_d| below this is floating-point rounding
@@ -32,31 +39,58 @@ PASSIVITY_TOLERANCE_J = 1e-12   # |W + E_d| below this is floating-point roundin
 class MissingTopic(Exception):
     """Figures that need topics the bag does not hold (``topics`` names them)."""
 
-    def __init__(self, topics: list[str], why: str = 'missing'):
-        super().__init__(f"{why} {', '.join(topics)}")
-        self.topics = list(topics)
+    def __init__(self, topics: list[str | Topic], why: str = 'missing'):
+        names = [bag_name(t) for t in topics]
+        super().__init__(f"{why} {', '.join(names)}")
+        self.topics = names
 
 
 # --- shared helpers -------------------------------------------------------------------
 
-def resolve(bag: Any, topic: str) -> str:
+WRENCH_FIELDS = graph_topics.LAYOUTS[graph_topics.FT_WRENCH.type]   # fx fy fz tx ty tz
+# the TDPA's per-axis damping β (force axes, torque axes)
+BETA_FIELDS = tuple(f for f in graph_topics.LAYOUTS[graph_topics.TDPA_RECORD.type]
+                    if f.startswith('beta_'))
+
+
+def bag_name(topic: Topic | str) -> str:
+    """The absolute name a graph topic has in a bag (``'/' + topic.name``; ``/clock`` as it
+    is); a string is taken as a bag name already."""
+    if isinstance(topic, Topic):
+        return topic.name if topic.name.startswith('/') else '/' + topic.name
+    return topic
+
+
+def columns(topic: Topic, *fields: str) -> list[int]:
+    """Indices of ``fields`` among the ``values()`` columns of a graph topic's type
+    (``bag_data.FIXED_LAYOUT``: the names of ``topics.LAYOUTS``)."""
+    layout = FIXED_LAYOUT[topic.type]
+    unknown = [f for f in fields if f not in layout]
+    if unknown:
+        raise KeyError(f'{topic.type} has no field {", ".join(unknown)}; fields: '
+                       f'{", ".join(layout)}')
+    return [layout.index(f) for f in fields]
+
+
+def resolve(bag: Any, topic: Topic | str) -> str:
     """The bag's name of a graph topic: ``topic`` itself, else the one namespaced topic
     ending in it (a graph run under a namespace); ``topic`` if there is none."""
+    topic = bag_name(topic)
     if bag.has(topic):
         return topic
-    if topic == '/clock':
+    if topic == bag_name(graph_topics.CLOCK):
         return topic
     hits = [t for t in getattr(bag, 'topics', {}) if t.endswith(topic)]
     return hits[0] if len(hits) == 1 else topic
 
 
-def present(bag: Any, topic: str) -> bool:
+def present(bag: Any, topic: Topic | str) -> bool:
     """The bag holds at least one message on ``topic``."""
     name = resolve(bag, topic)
     return bool(bag.has(name)) and bag.count(name) > 0
 
 
-def require(bag: Any, *topics: str) -> None:
+def require(bag: Any, *topics: Topic | str) -> None:
     missing = [t for t in topics if not present(bag, t)]
     if missing:
         raise MissingTopic(missing)
@@ -83,7 +117,7 @@ def join_arrays(stamps: list[np.ndarray], values: list[np.ndarray]
     return common, out
 
 
-def join(bag: Any, *topics: str) -> tuple[np.ndarray, list[np.ndarray]]:
+def join(bag: Any, *topics: Topic | str) -> tuple[np.ndarray, list[np.ndarray]]:
     """Stamps (ns) common to ``topics`` and each topic's ``values`` there."""
     require(bag, *topics)
     names = [resolve(bag, t) for t in topics]
@@ -93,9 +127,14 @@ def join(bag: Any, *topics: str) -> tuple[np.ndarray, list[np.ndarray]]:
     return stamps, vals
 
 
-def series(bag: Any, topic: str) -> tuple[np.ndarray, np.ndarray]:
-    """(stamps ns, values) of one topic, one row per distinct stamp."""
+def series(bag: Any, topic: Topic | str, *fields: str) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps ns, values) of one topic, one row per distinct stamp; with ``fields`` (a
+    graph ``Topic``'s field names, :func:`columns`) only those columns, in that order."""
     s, (v,) = join(bag, topic)
+    if fields:
+        if not isinstance(topic, Topic):
+            raise TypeError('series(..., fields) needs a topics.Topic (its type names them)')
+        v = v[:, columns(topic, *fields)]
     return s, v
 
 
@@ -185,14 +224,14 @@ def port_energy(wrench: np.ndarray, twist: np.ndarray, period: float) -> np.ndar
 def _kinetic(bag: Any, params: dict, out: dict, ser: dict, notes: list[str]) -> None:
     sat = params['satellite_dynamics']
     mass, inertia = float(sat['mass']), np.reshape(sat['inertia'], (3, 3))
-    if present(bag, '/satellite/pose'):
-        s, (tw, pose) = join(bag, '/satellite/twist', '/satellite/pose')
-        quat = pose[:, 3:7]
+    if present(bag, graph_topics.SAT_POSE):
+        s, (tw, pose) = join(bag, graph_topics.SAT_TWIST, graph_topics.SAT_POSE)
+        quat = pose[:, columns(graph_topics.SAT_POSE, 'qw', 'qx', 'qy', 'qz')]
     else:
-        s, tw = series(bag, '/satellite/twist')
+        s, tw = series(bag, graph_topics.SAT_TWIST)
         quat = np.tile(sat['initial_orientation'], (len(s), 1))
-        notes.append('energy: /satellite/pose missing, rotational energy uses the initial '
-                     'attitude')
+        notes.append(f'energy: {bag_name(graph_topics.SAT_POSE)} missing, rotational energy '
+                     'uses the initial attitude')
     trans, rot = kinetic_energy(tw, quat, mass, inertia)
     h = trans + rot
     init = np.asarray(sat['initial_twist'], float)
@@ -206,8 +245,8 @@ def _kinetic(bag: Any, params: dict, out: dict, ser: dict, notes: list[str]) -> 
         'translational_end_J': float(trans[-1]), 'rotational_end_J': float(rot[-1]),
         'momentum_end_N_s': [float(x) for x in mass * tw[-1, :3]]}
     ser['energy.H'] = (t, h)
-    if present(bag, '/satellite/energy'):
-        s_e, e_all = series(bag, '/satellite/energy')
+    if present(bag, graph_topics.SAT_RECORD):
+        s_e, e_all = series(bag, graph_topics.SAT_RECORD, 'kinetic_energy')
         _, (h_mine, e) = join_arrays([s, s_e], [h, e_all])
         diff = np.abs(h_mine - e[:, 0])
         out['kinetic']['vs_satellite_energy_max_abs_J'] = float(diff.max()) if len(diff) else \
@@ -219,10 +258,10 @@ def _kinetic(bag: Any, params: dict, out: dict, ser: dict, notes: list[str]) -> 
 
 def _ports(bag: Any, params: dict, out: dict, ser: dict) -> None:
     period = control_period(params)
-    topics = ['/ft_sensor/wrench', '/satellite/twist']
-    robot = present(bag, '/tdpa/twist')
+    topics = [graph_topics.FT_WRENCH, graph_topics.SAT_TWIST]
+    robot = present(bag, graph_topics.TDPA_TWIST)
     if robot:
-        topics.append('/tdpa/twist')
+        topics.append(graph_topics.TDPA_TWIST)
     s, vals = join(bag, *topics)
     t = seconds(s)
     e1 = port_energy(vals[0], vals[1], period)
@@ -239,7 +278,8 @@ def _ports(bag: Any, params: dict, out: dict, ser: dict) -> None:
 
 
 def _integrator(bag: Any, params: dict, out: dict, ser: dict) -> None:
-    s, e = series(bag, '/satellite/energy')
+    s, e = series(bag, graph_topics.SAT_RECORD, 'kinetic_energy', 'observed_energy',
+                  'dissipated_energy')
     t = seconds(s)
     lo, when = series_min(t, e[:, 1])
     out['integrator'] = {'name': str(params['satellite_dynamics']['integrator']),
@@ -250,7 +290,7 @@ def _integrator(bag: Any, params: dict, out: dict, ser: dict) -> None:
 
 
 def _tdpa(bag: Any, params: dict, out: dict, ser: dict) -> None:
-    s, e = series(bag, '/tdpa/energy')
+    s, e = series(bag, graph_topics.TDPA_RECORD, 'observed', 'dissipated', 'passivity')
     t = seconds(s)
     lo, when = series_min(t, e[:, 2])
     out['tdpa'] = {'pc_mode': str(params['tdpa']['pc_mode']),
@@ -265,7 +305,7 @@ def _tdpa(bag: Any, params: dict, out: dict, ser: dict) -> None:
 
 
 def _channel(bag: Any, params: dict, out: dict, ser: dict) -> None:
-    s, e = series(bag, '/tdpa/channel_energy')
+    s, e = series(bag, graph_topics.TDPA_RECORD, 'channel', 'plant')
     t = seconds(s)
     lo, when = series_min(t, e[:, 0])
     out['channel'] = {'observer': str(params['tdpa'].get('observer', 'delay')),

@@ -21,11 +21,13 @@ from typing import Any
 
 import numpy as np
 
+from .. import topics as graph_topics
 from ..rigid_body import RigidBody
-from .energy import (MissingTopic, control_period, join, join_arrays, present, rotation_matrices,
-                     seconds, series)
+from .energy import (MissingTopic, bag_name, columns, control_period, join, join_arrays,
+                     present, rotation_matrices, seconds, series)
 
-AXES = ('vx', 'vy', 'vz', 'wx', 'wy', 'wz')
+AXES = graph_topics.LAYOUTS[graph_topics.SAT_TWIST.type]   # vx vy vz wx wy wz
+QUAT = columns(graph_topics.TCP_POSE, 'qw', 'qx', 'qy', 'qz')   # of a PoseStamped's values
 REFERENCE_SUBSTEPS = 1   # one RK4 step per sample: local error ~(ωT)⁵, far below the drift
 
 
@@ -135,7 +137,7 @@ def integrate_reference(wrench: np.ndarray, period: float, sat: dict[str, Any]
 
 
 def _command(bag: Any, out: dict, ser: dict) -> None:
-    s, (v1, v2) = join(bag, '/satellite/twist', '/tdpa/twist')
+    s, (v1, v2) = join(bag, graph_topics.SAT_TWIST, graph_topics.TDPA_TWIST)
     out['command'] = twist_errors(v2, v1, 'v2_minus_v1')
     t = seconds(s)
     ser['velocity.v1'] = (t, v1)
@@ -145,11 +147,11 @@ def _command(bag: Any, out: dict, ser: dict) -> None:
 def _achieved(bag: Any, params: dict, out: dict, ser: dict) -> None:
     plant = params['robot_plant']
     period = control_period(params)
-    s, (tt, tp) = join(bag, '/robot/tcp_twist', '/robot/tcp_pose')
-    meas = com_twist(tt, tp[:, 3:7], plant['mockup_com'])
+    s, (tt, tp) = join(bag, graph_topics.TCP_TWIST, graph_topics.TCP_POSE)
+    meas = com_twist(tt, tp[:, QUAT], plant['mockup_com'])
     ser['velocity.measured'] = (seconds(s), meas)
     res: dict[str, Any] = {}
-    s1, v1 = series(bag, '/satellite/twist')
+    s1, v1 = series(bag, graph_topics.SAT_TWIST)
     _, (m, v) = join_arrays([s, s1], [meas, v1])
     res.update(twist_errors(m, v, 'measured_minus_v1'))
     axis = dominant_axis(v)
@@ -158,8 +160,8 @@ def _achieved(bag: Any, params: dict, out: dict, ser: dict) -> None:
     max_lag = int(round((0.05 + 2 * span) / period))
     res['dominant_axis'] = AXES[axis]
     res['lag_vs_v1_ms'] = xcorr_lag(v[:, axis], m[:, axis], max_lag) * period * 1e3
-    if present(bag, '/tdpa/twist'):
-        s2, v2 = series(bag, '/tdpa/twist')
+    if present(bag, graph_topics.TDPA_TWIST):
+        s2, v2 = series(bag, graph_topics.TDPA_TWIST)
         _, (m2, c2) = join_arrays([s, s2], [meas, v2])
         res.update(twist_errors(m2, c2, 'measured_minus_v2'))
         res['lag_vs_v2_ms'] = xcorr_lag(c2[:, axis], m2[:, axis], max_lag) * period * 1e3
@@ -169,8 +171,10 @@ def _achieved(bag: Any, params: dict, out: dict, ser: dict) -> None:
 def _drift(bag: Any, params: dict, out: dict, ser: dict) -> None:
     sat, plant = params['satellite_dynamics'], params['robot_plant']
     period = control_period(params)
-    topic = '/delay/wrench' if sat.get('measurement_path') else '/ft_sensor/wrench'
-    targets = [t for t in ('/satellite/pose', '/robot/tcp_pose') if not present(bag, t)]
+    topic = bag_name(graph_topics.DELAY_WRENCH if sat.get('measurement_path') else
+                     graph_topics.FT_WRENCH)
+    targets = [bag_name(t) for t in (graph_topics.SAT_POSE, graph_topics.TCP_POSE)
+               if not present(bag, t)]
     if not present(bag, topic) or len(targets) == 2:
         raise MissingTopic(([] if present(bag, topic) else [topic]) + targets)
     s, w = series(bag, topic)
@@ -182,24 +186,24 @@ def _drift(bag: Any, params: dict, out: dict, ser: dict) -> None:
         res['note'] = f'{gaps} wrench samples off the k*T grid (truncated or lost)'
     q_init = np.asarray(sat['initial_orientation'], float)
     q_init = q_init / np.linalg.norm(q_init)
-    if present(bag, '/satellite/pose'):
-        sp, pose = series(bag, '/satellite/pose')
+    if present(bag, graph_topics.SAT_POSE):
+        sp, pose = series(bag, graph_topics.SAT_POSE)
         sj, (rp, rq, p) = join_arrays([s, s, sp], [ref_pos, ref_q, pose])
         e = np.linalg.norm(p[:, :3] - rp, axis=1)
-        a = attitude_error(p[:, 3:7], rq)
+        a = attitude_error(p[:, QUAT], rq)
         res['satellite'] = {'position_error_max_m': float(e.max()),
                             'position_error_end_m': float(e[-1]),
                             'attitude_error_max_rad': float(a.max()),
                             'attitude_error_end_rad': float(a[-1])}
         ser['drift.satellite_m'] = (seconds(sj), e)
-    if present(bag, '/robot/tcp_pose'):
-        st, tp = series(bag, '/robot/tcp_pose')
-        com = com_position(tp[:, :3], tp[:, 3:7], plant['mockup_com'])
-        rob_q0 = tp[0, 3:7] / np.linalg.norm(tp[0, 3:7])
+    if present(bag, graph_topics.TCP_POSE):
+        st, tp = series(bag, graph_topics.TCP_POSE)
+        com = com_position(tp[:, :3], tp[:, QUAT], plant['mockup_com'])
+        rob_q0 = tp[0, QUAT] / np.linalg.norm(tp[0, QUAT])
         # robot sample k+1 = the pose reached after rendering the command of step k
         step = int(round(period * 1e9))
         sr, (rp, rq, c, cq) = join_arrays([s + step, s + step, st, st],
-                                         [ref_pos, ref_q, com, tp[:, 3:7]])
+                                         [ref_pos, ref_q, com, tp[:, QUAT]])
         if len(c):
             disp_ref = rp - np.asarray(sat['initial_position'], float)
             disp_rob = c - com[0]

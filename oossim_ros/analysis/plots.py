@@ -13,7 +13,9 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-AXES = ('vx', 'vy', 'vz', 'wx', 'wy', 'wz')
+from .. import topics as graph_topics
+
+AXES = graph_topics.LAYOUTS[graph_topics.SAT_TWIST.type]   # vx vy vz wx wy wz
 FORCE_AXES = ('f_x', 'f_y', 'f_z')
 BETA_LABELS = ('β fx', 'β fy', 'β fz', 'β τx', 'β τy', 'β τz')
 
@@ -90,8 +92,8 @@ def plot_bag(result: dict[str, Any], out_dir: str | Path, prefix: str = '') -> l
         paths.append(_save(fig, ax, out / f'{prefix}velocity.png'))
 
     fa = force_axis(result)
-    forces = [('force.measured', 'measured (ft_sensor/wrench)'),
-              ('force.ground_truth', 'ground truth (robot/contact_wrench)')]
+    forces = [('force.measured', f'measured ({graph_topics.FT_WRENCH.name})'),
+              ('force.ground_truth', f'ground truth ({graph_topics.PLANT_RECORD.name})')]
     if any(k in ser for k, _ in forces):
         fig, ax = _figure(f'force {FORCE_AXES[fa]} — {name}', f'{FORCE_AXES[fa]} (N)')
         for key, label in forces:

@@ -17,8 +17,8 @@ import numpy as np
 
 from .. import topics as graph_topics
 from .contacts import analyze_contacts
-from .energy import (MissingTopic, analyze_energy, node_parameters, present, resolve, seconds,
-                     series as topic_series)
+from .energy import (BETA_FIELDS, MissingTopic, analyze_energy, bag_name, node_parameters,
+                     present, resolve, seconds, series as topic_series)
 from .fidelity import analyze_fidelity
 from .timing import analyze_timing
 
@@ -34,7 +34,7 @@ def expected_topics(params: dict[str, dict[str, Any]]) -> list[str]:
     for t in graph_topics.ALL:
         if t is graph_topics.DELAY_WRENCH and not params['delay_channel']['measurement_path']:
             continue
-        names.append(t.name if t.name.startswith('/') else '/' + t.name)
+        names.append(bag_name(t))
     return names
 
 
@@ -53,7 +53,7 @@ def _run_section(bag: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any]:
         'plant': plant.get('plant', ''), 'plant_backend': plant.get('plant_backend', ''),
         'integrator': params['satellite_dynamics']['integrator'],
         'push_profile': plant.get('push_profile', 'constant')}
-    clock = resolve(bag, '/clock')
+    clock = resolve(bag, graph_topics.CLOCK)
     if present(bag, clock):
         st = np.asarray(bag.stamp(clock), np.int64)
         run['steps'] = int(len(np.unique(st))) - 1
@@ -110,14 +110,14 @@ def analyze_bag(bag: BagData) -> Result:
     tm, n = analyze_timing(bag, params)
     result['timing'] = tm
     notes += n
-    if present(bag, '/ft_sensor/wrench'):
-        s, w = topic_series(bag, '/ft_sensor/wrench')
-        series['force.measured'] = (seconds(s), w[:, :3])
-    if present(bag, '/robot/contact_wrench'):
-        s, w = topic_series(bag, '/robot/contact_wrench')
-        series['force.ground_truth'] = (seconds(s), w[:, :3])
-    if present(bag, '/tdpa/beta'):
-        s, b = topic_series(bag, '/tdpa/beta')
+    if present(bag, graph_topics.FT_WRENCH):
+        s, w = topic_series(bag, graph_topics.FT_WRENCH, 'fx', 'fy', 'fz')
+        series['force.measured'] = (seconds(s), w)
+    if present(bag, graph_topics.PLANT_RECORD):     # the plant's ground-truth wrench
+        s, w = topic_series(bag, graph_topics.PLANT_RECORD, 'fx', 'fy', 'fz')
+        series['force.ground_truth'] = (seconds(s), w)
+    if present(bag, graph_topics.TDPA_RECORD):
+        s, b = topic_series(bag, graph_topics.TDPA_RECORD, *BETA_FIELDS)
         series['beta'] = (seconds(s), b)
     for part, why in result['skipped'].items():
         notes.append(f'skipped {part}: {why}')

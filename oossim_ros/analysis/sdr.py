@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import topics as graph_topics
 from ..push_schedule import PULSE_FIELDS, PushSchedule
 from ..rotation import to_matrix
 
@@ -48,11 +49,14 @@ TAIL = 0.15                              # s simulated after the last pulse's st
 AXIS_NAMES = ('fx', 'fy', 'fz', 'tx', 'ty', 'tz')
 KINDS = ('force', 'torque')
 
-TOPIC_WRENCH = 'robot/contact_wrench'
-TOPIC_TCP_TWIST = 'robot/tcp_twist'
-TOPIC_TCP_POSE = 'robot/tcp_pose'
-TOPIC_SAT_TWIST = 'satellite/twist'
-TOPIC_SAT_POSE = 'satellite/pose'
+# the graph topics it reads (graph-relative names) and the columns it takes of them
+TOPIC_WRENCH = graph_topics.PLANT_RECORD.name        # ground truth: fx … tz
+TOPIC_TCP_TWIST = graph_topics.TCP_TWIST.name
+TOPIC_TCP_POSE = graph_topics.TCP_POSE.name
+TOPIC_SAT_TWIST = graph_topics.SAT_TWIST.name
+TOPIC_SAT_POSE = graph_topics.SAT_POSE.name
+WRENCH_FIELDS = graph_topics.LAYOUTS[graph_topics.FT_WRENCH.type]   # fx fy fz tx ty tz
+QUAT_FIELDS = ('qw', 'qx', 'qy', 'qz')     # bag_data's PoseStamped columns
 
 
 # --- the experiment's schedule ------------------------------------------------------
@@ -360,9 +364,9 @@ def compute_sdr(inp: SdrInputs) -> SdrResult:
 
 def _missing(inp: SdrInputs, k0: int, ke: int, km: int) -> list[str]:
     """The series a pulse needs that lack a sample (a lossy bag): never integrated."""
-    need = {'robot/contact_wrench': inp.wrench[k0 + 1:ke + 1],
-            'satellite/twist': inp.sat_twist[[k0, ke]], 'satellite/pose': inp.sat_quat[[k0]],
-            'robot/tcp_twist': inp.tcp_twist[[k0, km]], 'robot/tcp_pose': inp.tcp_quat[[k0, km]]}
+    need = {TOPIC_WRENCH: inp.wrench[k0 + 1:ke + 1],
+            TOPIC_SAT_TWIST: inp.sat_twist[[k0, ke]], TOPIC_SAT_POSE: inp.sat_quat[[k0]],
+            TOPIC_TCP_TWIST: inp.tcp_twist[[k0, km]], TOPIC_TCP_POSE: inp.tcp_quat[[k0, km]]}
     return [name for name, rows in need.items() if not np.all(np.isfinite(rows))]
 
 
@@ -378,10 +382,14 @@ def _topic(bag: Any, name: str) -> str:
     return hits[0]
 
 
-def _on_grid(bag: Any, name: str, period: float, n: int) -> np.ndarray:
-    """values(topic) placed by step k = round(stamp/T); NaN where no sample."""
+def _on_grid(bag: Any, name: str, period: float, n: int,
+             fields: tuple[str, ...] = ()) -> np.ndarray:
+    """values(topic) placed by step k = round(stamp/T); NaN where no sample. With
+    ``fields``: only those columns (by name, ``BagData.column``), in that order."""
     topic = _topic(bag, name)
     vals = bag.values(topic)
+    if fields:
+        vals = vals[:, [bag.column(topic, f) for f in fields]]
     k = np.rint(np.asarray(bag.stamp(topic), np.int64) / (period * 1e9)).astype(np.int64)
     out = np.full((n, vals.shape[1]), np.nan)
     ok = (k >= 0) & (k < n)
@@ -411,8 +419,8 @@ def inputs_from_bag(bag: Any, settle_steps: int = 0) -> SdrInputs | None:
     T = float(plant['control_period'])
     stamps = np.asarray(bag.stamp(_topic(bag, TOPIC_WRENCH)), np.int64)
     n = int(np.rint(stamps.max() / (T * 1e9))) + 1 if len(stamps) else 0
-    pose = _on_grid(bag, TOPIC_TCP_POSE, T, n)
-    spose = _on_grid(bag, TOPIC_SAT_POSE, T, n)
+    quat = _on_grid(bag, TOPIC_TCP_POSE, T, n, QUAT_FIELDS)
+    squat = _on_grid(bag, TOPIC_SAT_POSE, T, n, QUAT_FIELDS)
     delay, pc = node('delay_channel'), node('tdpa')
     meta = {'bag': str(bag.path), 'delay_ms': float(delay.get('delay_ms', 0.0)),
             'pc_mode': pc.get('pc_mode', '?'), 'integrator': sat.get('integrator', '?'),
@@ -422,9 +430,9 @@ def inputs_from_bag(bag: Any, settle_steps: int = 0) -> SdrInputs | None:
         inertia_body=np.reshape(np.asarray(sat['inertia'], float), (3, 3)),
         mockup_com=np.asarray(plant['mockup_com'], float),
         pulses=[(float(s), float(d), np.asarray(w, float)) for s, d, w in sched.pulses],
-        wrench=_on_grid(bag, TOPIC_WRENCH, T, n),
-        tcp_twist=_on_grid(bag, TOPIC_TCP_TWIST, T, n), tcp_quat=pose[:, 3:7],
-        sat_twist=_on_grid(bag, TOPIC_SAT_TWIST, T, n), sat_quat=spose[:, 3:7],
+        wrench=_on_grid(bag, TOPIC_WRENCH, T, n, WRENCH_FIELDS),
+        tcp_twist=_on_grid(bag, TOPIC_TCP_TWIST, T, n), tcp_quat=quat,
+        sat_twist=_on_grid(bag, TOPIC_SAT_TWIST, T, n), sat_quat=squat,
         settle_steps=int(settle_steps), meta=meta)
 
 

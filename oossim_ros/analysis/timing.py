@@ -18,10 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from .energy import control_period, join_arrays, present, resolve
+from .. import topics as graph_topics
+from .energy import bag_name, control_period, join_arrays, present, resolve
 
 LATE_FACTOR = 1.5
-SKIP_RATE_TOPICS = ('/diagnostics', '/oossim/parameters')
+SKIP_RATE_TOPICS = tuple(bag_name(t) for t in (graph_topics.DIAGNOSTICS,
+                                                graph_topics.PARAMETERS))
 
 
 def _number(text: str) -> int | float | str:
@@ -88,18 +90,20 @@ def analyze_timing(bag: Any, params: dict[str, dict[str, Any]]) -> tuple[dict[st
             continue
         rates[topic] = rate_figures(bag.log_time(topic))
     out['rates'] = rates
-    if present(bag, '/ft_sensor/raw') and present(bag, '/tdpa/twist'):
-        a, b = resolve(bag, '/ft_sensor/raw'), resolve(bag, '/tdpa/twist')
+    raw, cmd = graph_topics.FT_RAW, graph_topics.TDPA_TWIST
+    if present(bag, raw) and present(bag, cmd):
+        a, b = resolve(bag, raw), resolve(bag, cmd)
         out['latency'] = latency_figures(bag.stamp(a), bag.log_time(a),
                                          bag.stamp(b), bag.log_time(b))
     else:
-        notes.append('timing: loop latency skipped (needs /ft_sensor/raw and /tdpa/twist)')
-    clock = resolve(bag, '/clock')
+        notes.append(f'timing: loop latency skipped (needs {bag_name(raw)} and '
+                     f'{bag_name(cmd)})')
+    clock = resolve(bag, graph_topics.CLOCK)
     if present(bag, clock):
         out['steps_recorded'] = int(bag.count(clock))
     diag: dict[str, dict[str, Any]] = {}
-    if present(bag, '/diagnostics'):
-        diag = plant_diagnostics(bag.messages(resolve(bag, '/diagnostics')))
+    if present(bag, graph_topics.DIAGNOSTICS):
+        diag = plant_diagnostics(bag.messages(resolve(bag, graph_topics.DIAGNOSTICS)))
     if not diag:
         notes.append('timing: no robot_plant diagnostics in the bag; counters skipped')
     plant = next((v for k, v in diag.items() if not k.endswith('/timing')), {})
