@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import topics
 from ..analysis.bag_data import read_bag
-from ..analysis.energy import join
+from ..analysis.energy import columns, join
 
 CONTACT_FORCE_N = 1.0   # |ground-truth contact force| above this: in contact
 
@@ -39,15 +40,16 @@ def contact_intervals(force: np.ndarray) -> list[tuple[int, int]]:
 
 def run_metrics(bag: Path, period: float) -> RunMetrics:
     """Series joined by stamp (a lockstep re-send counts once)."""
-    _, (contact, energy, tdpa, v1, v2, channel) = join(
-        read_bag(bag), '/robot/contact_wrench', '/satellite/energy', '/tdpa/energy',
-        '/satellite/twist', '/tdpa/twist', '/tdpa/channel_energy')
-    n = len(energy)
-    ke = energy[:, 0]
+    _, (plant, sat, tdpa, v1, v2) = join(
+        read_bag(bag), topics.PLANT_RECORD, topics.SAT_RECORD, topics.TDPA_RECORD,
+        topics.SAT_TWIST, topics.TDPA_TWIST)
+    contact = plant[:, columns(topics.PLANT_RECORD, 'fx', 'fy', 'fz')]   # ground truth
+    ke = sat[:, columns(topics.SAT_RECORD, 'kinetic_energy')[0]]
+    passivity, channel = tdpa[:, columns(topics.TDPA_RECORD, 'passivity', 'channel')].T
+    n = len(ke)
     contacts = contact_intervals(contact)
     ratios = [float(ke[min(b + 1, n - 1)] / ke[max(a - 1, 0)]) for a, b in contacts]
-    passivity = tdpa[:, 2]
     k = int(np.argmin(passivity))
     err = np.linalg.norm(v2 - v1, axis=1)
     return RunMetrics(contacts, ratios, float(passivity[k]), k * period,
-                      float(np.sqrt(np.mean(err ** 2))), ke, float(channel[:, 0].min()))
+                      float(np.sqrt(np.mean(err ** 2))), ke, float(channel.min()))

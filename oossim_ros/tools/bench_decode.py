@@ -6,12 +6,14 @@
 
 Recording a 10-minute 1 kHz bag with the real graph would take about an hour, so this
 SYNTHESISES one with the project's own BagWriter: exactly the topics and message types the
-graph records per step (``topics.PER_STEP`` at ``--rate``, frame_ids as the nodes set them),
+graph records per step (``topics.PER_STEP`` at ``--rate``: the stamped geometry_msgs types,
+the four ``oossim_interfaces`` records and the clock, frame_ids as the nodes set them),
 1 Hz diagnostics from every stepping node, the latched parameter strings and the recorder's
 metadata records.  The CDR is real: one template per topic is serialized with
 ``rclpy.serialization.serialize_message`` and its stamp and float64 fields are patched with
-numpy at byte offsets found from sentinel values; a sample of every topic is deserialized
-again with rclpy to check it.  The chunk is flushed every ``--flush-steps`` steps, as the
+numpy at byte offsets found from sentinel values (the float64 fields of each type are found
+by walking its message definition and named by ``topics.LAYOUTS``); a sample of every topic
+is deserialized again with rclpy to check it.  The chunk is flushed every ``--flush-steps`` steps, as the
 recorder's flush timer (0.5 s) does at 1 kHz real time.
 
 Then it times, in the same run, (a) ``read_bag`` + ``values()`` of every fixed-layout topic
@@ -26,12 +28,13 @@ import argparse
 import contextlib
 import importlib
 import os
+import re
 import shutil
 import struct
 import sys
 import tempfile
 import time
-from functools import reduce
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -43,44 +46,81 @@ T0_NS = 1_750_000_000_000_000_000   # wall-clock epoch of the synthetic log time
 _NS = 1_000_000_000
 
 # frame_id per topic, as the nodes publish them (nodes/*.py): the raw FT wrench in the sensor
-# frame, the satellite's energy/damping in its body frame, everything else in world.
+# frame, the satellite's record in its body frame, everything else in world.
 FRAMES = {topics.FT_RAW.name: topics.FRAME_SENSOR,
-          topics.SAT_ENERGY.name: topics.FRAME_SATELLITE,
-          topics.SAT_DAMPING.name: topics.FRAME_SATELLITE,
+          topics.SAT_RECORD.name: topics.FRAME_SATELLITE,
           topics.CLOCK.name: None}
 # the nodes that publish diagnostics once per second of message time (step nodes + plant)
 DIAG_NODES = ('robot_plant', 'ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa')
 PARAM_NODES = ('recorder',) + DIAG_NODES
 
-# float64 fields per type in the column order of BagData.values()
-FIELDS = {
-    'geometry_msgs/msg/WrenchStamped': ['wrench.force.x', 'wrench.force.y', 'wrench.force.z',
-                                        'wrench.torque.x', 'wrench.torque.y', 'wrench.torque.z'],
-    'geometry_msgs/msg/TwistStamped': ['twist.linear.x', 'twist.linear.y', 'twist.linear.z',
-                                       'twist.angular.x', 'twist.angular.y', 'twist.angular.z'],
-    'geometry_msgs/msg/AccelStamped': ['accel.linear.x', 'accel.linear.y', 'accel.linear.z',
-                                       'accel.angular.x', 'accel.angular.y', 'accel.angular.z'],
-    'geometry_msgs/msg/Vector3Stamped': ['vector.x', 'vector.y', 'vector.z'],
-    'geometry_msgs/msg/PoseStamped': ['pose.position.x', 'pose.position.y', 'pose.position.z',
-                                      'pose.orientation.w', 'pose.orientation.x',
-                                      'pose.orientation.y', 'pose.orientation.z'],
-    'rosgraph_msgs/msg/Clock': [],
-}
 _SEC, _NSEC = 1_234_567_890, 987_654_321   # stamp sentinels
+_ARRAY = re.compile(r'double\[(\d+)\]')
+_PATH = re.compile(r'([A-Za-z_]\w*)(?:\[(\d+)\])?')
 
 
 def message_class(type_name: str):
-    pkg, _, name = type_name.split('/')
+    """The rclpy class of ``pkg/msg/Type`` (or ``pkg/Type``)."""
+    parts = type_name.split('/')
+    pkg, name = parts[0], parts[-1]
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
-def joint_names() -> list[str]:
-    try:
-        from ..carrier_plant import JOINT_NAMES
-        return list(JOINT_NAMES)
-    except Exception:  # noqa: BLE001 - mujoco missing: the same names, spelled out
-        return ['carrier_x', 'carrier_y', 'carrier_z', 'carrier_yaw', 'carrier_pitch',
-                'carrier_roll']
+def _float_paths(cls, prefix: str = '') -> list[str]:
+    """Paths of every float64 of a message in CDR order (``a.b``, ``a[i]`` for arrays),
+    its leading std_msgs/Header left out."""
+    out: list[str] = []
+    for i, (name, typ) in enumerate(cls.get_fields_and_field_types().items()):
+        if i == 0 and not prefix and typ == 'std_msgs/Header':
+            continue
+        m = _ARRAY.fullmatch(typ)
+        if typ == 'double':
+            out.append(prefix + name)
+        elif m:
+            out += [f'{prefix}{name}[{j}]' for j in range(int(m.group(1)))]
+        elif '/' in typ:
+            out += _float_paths(message_class(typ), f'{prefix}{name}.')
+        else:
+            raise TypeError(f'{cls.__name__}.{prefix}{name}: {typ} is not a fixed-layout field')
+    return out
+
+
+@lru_cache(maxsize=None)
+def fields(type_name: str) -> tuple[str, ...]:
+    """Message paths of the float64 fields of a fixed-layout type, in the column order of
+    BagData.values(): the message definition's float64s in CDR order are the fields
+    ``topics.LAYOUTS`` names, which bag_data.FIXED_LAYOUT orders as columns."""
+    from ..analysis.bag_data import FIXED_LAYOUT
+    if type_name == topics.CLOCK.type:
+        return ()
+    paths = _float_paths(message_class(type_name))
+    names = topics.LAYOUTS[type_name]
+    if len(paths) != len(names):
+        raise RuntimeError(f'{type_name}: {len(paths)} float64 fields in the message, '
+                           f'topics.LAYOUTS names {len(names)}')
+    path_of = dict(zip(names, paths))
+    return tuple(path_of[c] for c in FIXED_LAYOUT[type_name])
+
+
+def get_field(msg, path: str):
+    """The value at a :func:`fields` path (rclpy or mcap_ros2 message)."""
+    for part in path.split('.'):
+        name, index = _PATH.fullmatch(part).groups()
+        msg = getattr(msg, name)
+        if index is not None:
+            msg = msg[int(index)]
+    return msg
+
+
+def set_field(msg, path: str, value: float) -> None:
+    *parents, leaf = path.split('.')
+    for part in parents:
+        msg = get_field(msg, part)
+    name, index = _PATH.fullmatch(leaf).groups()
+    if index is None:
+        setattr(msg, name, value)
+    else:
+        getattr(msg, name)[int(index)] = value
 
 
 def _sentinel(i: int) -> float:
@@ -97,29 +137,21 @@ def _find_once(data: bytes, pat: bytes, what: str) -> int:
 class Template:
     """One topic: serialized template and the byte offsets of its stamp and float64s."""
 
-    def __init__(self, topic: str, type_name: str, frame: str | None, names: list[str]):
+    def __init__(self, topic: str, type_name: str, frame: str | None):
         from rclpy.serialization import serialize_message
         self.topic, self.type, self.frame = topic, type_name, frame
         self.cls = message_class(type_name)
         msg = self.cls()
-        if type_name == 'rosgraph_msgs/msg/Clock':
+        if type_name == topics.CLOCK.type:
             stamp = msg.clock
         else:
             stamp = msg.header.stamp
             msg.header.frame_id = frame
         stamp.sec, stamp.nanosec = _SEC, _NSEC
-        if type_name == 'sensor_msgs/msg/JointState':
-            n = len(names)
-            msg.name = list(names)
-            msg.position = [_sentinel(i) for i in range(n)]
-            msg.velocity = [_sentinel(n + i) for i in range(n)]
-            self.n_values = 2 * n
-        else:
-            fields = FIELDS[type_name]
-            for i, path in enumerate(fields):
-                *parents, leaf = path.split('.')
-                setattr(reduce(getattr, parents, msg), leaf, _sentinel(i))
-            self.n_values = len(fields)
+        self.fields = fields(type_name)
+        for i, path in enumerate(self.fields):
+            set_field(msg, path, _sentinel(i))
+        self.n_values = len(self.fields)
         data = bytearray(serialize_message(msg))
         # rclpy leaves alignment padding uninitialised (it varies between calls): find the
         # bytes whose value the message does not depend on and zero them
@@ -148,14 +180,8 @@ class Template:
 
     def expected(self, msg) -> tuple[int, list[float]]:
         """(stamp ns, values in our column order) of a deserialized rclpy message."""
-        if self.type == 'rosgraph_msgs/msg/Clock':
-            s = msg.clock
-        else:
-            s = msg.header.stamp
-        if self.type == 'sensor_msgs/msg/JointState':
-            vals = list(msg.position) + list(msg.velocity)
-        else:
-            vals = [reduce(getattr, p.split('.'), msg) for p in FIELDS[self.type]]
+        s = msg.clock if self.type == topics.CLOCK.type else msg.header.stamp
+        vals = [get_field(msg, p) for p in self.fields]
         return s.sec * _NS + s.nanosec, [float(v) for v in vals]
 
 
@@ -211,8 +237,7 @@ def synthesize(bag_dir: str | Path, minutes: float = 10.0, rate: float = 1000.0,
                progress=None) -> dict:
     """Write the synthetic graph bag; returns {'messages': n, ...} (+ 'expected' if collect).
 
-    ``expected`` = {topic: {'log', 'stamp', 'values', 'frame'}} as BagData should read it
-    (JointState values: positions then velocities).
+    ``expected`` = {topic: {'log', 'stamp', 'values', 'frame'}} as BagData should read it.
     """
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.serialization import serialize_message
@@ -220,15 +245,15 @@ def synthesize(bag_dir: str | Path, minutes: float = 10.0, rate: float = 1000.0,
 
     import yaml
 
+    from ..analysis.bag_data import FIXED_LAYOUT
     from ..bag_writer import BagWriter
 
     rng = np.random.default_rng(seed)
     period = int(round(_NS / rate))
     steps = int(round(minutes * 60 * rate))
-    names = joint_names()
     per_step = list(topics.PER_STEP)
-    temps = [Template('/' + t.name.lstrip('/'), t.type, FRAMES.get(t.name, topics.FRAME_WORLD),
-                      names) for t in per_step]
+    temps = [Template('/' + t.name.lstrip('/'), t.type, FRAMES.get(t.name, topics.FRAME_WORLD))
+             for t in per_step]
     params = [np.column_stack([rng.uniform(0.1, 10, tp.n_values),       # amplitude
                                rng.uniform(0.05, 2, tp.n_values),       # frequency
                                rng.uniform(0, 2 * np.pi, tp.n_values)])  # phase
@@ -268,10 +293,11 @@ def synthesize(bag_dir: str | Path, minutes: float = 10.0, rate: float = 1000.0,
             raw, logs = [], []
             for j, tp in enumerate(temps):
                 vals = _signals(rng, t, tp.n_values, params[j])
-                if tp.type == 'geometry_msgs/msg/PoseStamped':  # a unit quaternion, slowly
-                    ang = 0.1 * t * (j + 1)                      # turning about z
-                    vals[:, 3:7] = np.column_stack([np.cos(ang / 2), np.zeros(n), np.zeros(n),
-                                                    np.sin(ang / 2)])
+                if tp.type == topics.TCP_POSE.type:     # a unit quaternion, slowly
+                    ang = 0.1 * t * (j + 1)              # turning about z
+                    quat = [FIXED_LAYOUT[tp.type].index(c) for c in ('qw', 'qx', 'qy', 'qz')]
+                    vals[:, quat] = np.column_stack([np.cos(ang / 2), np.zeros(n), np.zeros(n),
+                                                     np.sin(ang / 2)])
                 log = T0_NS + stamps + offsets[j] + rng.integers(0, 5000, n)
                 blk = tp.block(stamps, vals)
                 raw.append(blk.tobytes())
@@ -341,9 +367,8 @@ def check_cdr(bag_dir: Path, temps: list[Template], window: int = 3000) -> int:
                 msg = deserialize_message(m.data, tp.cls)
                 stamp, vals = tp.expected(msg)
                 ok = (bag.log_time(ch.topic)[i] == m.log_time and bag.stamp(ch.topic)[i] == stamp
-                      and same_but_padding(serialize_message(msg), m.data, tp.padding))
-                if tp.type != 'sensor_msgs/msg/JointState':
-                    ok = ok and np.array_equal(vals, bag.values(ch.topic)[i])
+                      and same_but_padding(serialize_message(msg), m.data, tp.padding)
+                      and np.array_equal(vals, bag.values(ch.topic)[i]))
                 if not ok:
                     raise RuntimeError(f'{ch.topic} message {i}: rclpy and bag_data disagree')
                 checked += 1
@@ -461,6 +486,7 @@ def _timings(a, bag_dir: Path, minutes: float | None) -> int:
         print(f'bag {bag_dir}: {ours_n:,} messages, {size / 1e6:.1f} MB, '
               f'{steps:,} clock steps ({minutes:.2f} min at 1 kHz)')
     from ..analysis import bag_data
+    from ..analysis.bag_data import FIXED_LAYOUT
     rows = [_row('bag_data: read_bag + values()', ours_n, ours_s,
                  f'CPU {ours_cpu:.2f} s (main + {bag_data._WORKERS} decompression threads)')]
     if bag.notes:
@@ -475,10 +501,9 @@ def _timings(a, bag_dir: Path, minutes: float | None) -> int:
         for topic, i, log, msg in samples:   # the two readers agree on what they read
             if bag.log_time(topic)[i] != log:
                 bad += 1
-            elif bag.topics[topic] == 'geometry_msgs/msg/WrenchStamped':
-                f_, t_ = msg.wrench.force, msg.wrench.torque
+            elif bag.topics[topic] in FIXED_LAYOUT:
                 bad += not np.array_equal(bag.values(topic)[i],
-                                          [f_.x, f_.y, f_.z, t_.x, t_.y, t_.z])
+                                          [get_field(msg, p) for p in fields(bag.topics[topic])])
         print(f'  cross-check with mcap_ros2: {len(samples)} samples, {bad} mismatches')
     print()
     print(f'{"reader":<34} {"messages":>12} {"seconds":>10} {"messages/s":>12}')

@@ -9,7 +9,12 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-WANTED = ('/clock', '/ft_sensor/wrench', '/satellite/energy', '/diagnostics')
+from .. import topics
+from ..analysis.energy import bag_name
+
+CLOCK, WRENCH, SATELLITE, DIAGNOSTICS = (bag_name(t) for t in (
+    topics.CLOCK, topics.FT_WRENCH, topics.SAT_RECORD, topics.DIAGNOSTICS))
+WANTED = (CLOCK, WRENCH, SATELLITE, DIAGNOSTICS)
 
 
 def mcap_file(bag: Path) -> Path:
@@ -29,13 +34,13 @@ def summarize(bag: Path) -> dict:
     with open(mcap_file(bag), 'rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(topics=list(WANTED)):
-            if channel.topic == '/clock':
+            if channel.topic == CLOCK:
                 steps += 1
-            elif channel.topic == '/ft_sensor/wrench':
+            elif channel.topic == WRENCH:
                 fo = msg.wrench.force
                 peak_force = max(peak_force, float(np.linalg.norm([fo.x, fo.y, fo.z])))
-            elif channel.topic == '/satellite/energy':
-                energy.append(msg.vector.x)
+            elif channel.topic == SATELLITE:
+                energy.append(msg.kinetic_energy)
             else:
                 for st in msg.status:
                     diag[st.name] = {kv.key: kv.value for kv in st.values}
