@@ -17,6 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (AccelStamped, PoseStamped, TwistStamped, Vector3Stamped,
                                WrenchStamped)
 from mcap.reader import make_reader
+from oossim_interfaces.msg import DelayRecord, PlantRecord, SatelliteRecord, TdpaRecord
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -24,6 +25,7 @@ from std_msgs.msg import String
 
 from bag_io import read_topics, stamp_ns
 from conftest import ROOT, next_domain_id, run_graph
+from oossim_ros import topics
 from oossim_ros.analysis.bag_data import FIXED_LAYOUT, BagError, read_bag
 from oossim_ros.bag_writer import BagWriter
 
@@ -45,7 +47,9 @@ def make_msg(type_name: str, stamp: int, frame: str, v: np.ndarray):
         return Clock(clock=_time(stamp))
     cls = {'WrenchStamped': WrenchStamped, 'TwistStamped': TwistStamped,
            'AccelStamped': AccelStamped, 'Vector3Stamped': Vector3Stamped,
-           'PoseStamped': PoseStamped}[type_name.split('/')[-1]]
+           'PoseStamped': PoseStamped, 'SatelliteRecord': SatelliteRecord,
+           'DelayRecord': DelayRecord, 'TdpaRecord': TdpaRecord,
+           'PlantRecord': PlantRecord}[type_name.split('/')[-1]]
     m = cls()
     m.header.stamp, m.header.frame_id = _time(stamp), frame
     if cls is WrenchStamped:
@@ -56,6 +60,20 @@ def make_msg(type_name: str, stamp: int, frame: str, v: np.ndarray):
         _vec(m.accel.linear, v[:3]), _vec(m.accel.angular, v[3:])
     elif cls is Vector3Stamped:
         _vec(m.vector, v)
+    elif cls is SatelliteRecord:   # the records: their fields in message order
+        (m.kinetic_energy, m.observed_energy, m.dissipated_energy, m.beta_translation,
+         m.beta_rotation) = (float(x) for x in v)
+    elif cls is DelayRecord:
+        (m.requested_delay, m.command_delay, m.measurement_delay,
+         m.transport_lag) = (float(x) for x in v)
+    elif cls is TdpaRecord:
+        m.observed, m.dissipated, m.passivity, m.channel, m.plant = (float(x) for x in v[:5])
+        m.beta = [float(x) for x in v[5:11]]
+    elif cls is PlantRecord:
+        _vec(m.contact_wrench.force, v[:3]), _vec(m.contact_wrench.torque, v[3:6])
+        m.joint_position = [float(x) for x in v[6:12]]
+        m.joint_velocity = [float(x) for x in v[12:18]]
+        m.command_age = float(v[18])
     else:
         _vec(m.pose.position, v[:3])
         q = m.pose.orientation
@@ -70,6 +88,10 @@ FIXED_TOPICS = {   # topic -> (type, frame_id)
     '/vector': ('geometry_msgs/msg/Vector3Stamped', ''),
     '/pose': ('geometry_msgs/msg/PoseStamped', 'satellite'),
     '/clock': ('rosgraph_msgs/msg/Clock', ''),
+    '/sat_record': ('oossim_interfaces/msg/SatelliteRecord', 'satellite'),
+    '/delay_record': ('oossim_interfaces/msg/DelayRecord', 'world'),
+    '/tdpa_record': ('oossim_interfaces/msg/TdpaRecord', 'world'),
+    '/plant_record': ('oossim_interfaces/msg/PlantRecord', ''),
 }
 
 
@@ -158,6 +180,37 @@ def test_values_stamps_log_times_equal_what_was_written(tmp_path, compression):
         assert bag.log_time(t).dtype == np.int64 and bag.stamp(t).dtype == np.int64
     assert bag.values('/clock').shape == (400, 0)
     assert np.all(np.diff(bag.log_time('/twist')) >= 0)
+
+
+def test_fixed_layout_is_topics_layouts_with_the_pose_quaternion_w_first():
+    """One table of layouts: every type of topics.LAYOUTS decodes on the fast path, its
+    columns the CDR fields, except PoseStamped's quaternion (w first, as the analysis has
+    it everywhere)."""
+    assert set(FIXED_LAYOUT) == set(topics.LAYOUTS) | {'rosgraph_msgs/msg/Clock'}
+    for typ, cdr in topics.LAYOUTS.items():
+        if typ == 'geometry_msgs/msg/PoseStamped':
+            assert FIXED_LAYOUT[typ] == ('x', 'y', 'z', 'qw', 'qx', 'qy', 'qz')
+            assert cdr == ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw')
+        else:
+            assert FIXED_LAYOUT[typ] == cdr, typ
+    for t in topics.PER_STEP:     # every per-step topic of the graph has a fixed layout
+        assert t.type in FIXED_LAYOUT, t
+
+
+def test_record_columns_by_name(tmp_path):
+    v = np.arange(19, dtype=float) + 0.5
+    with BagWriter(tmp_path / 'r') as w:
+        ch = w.add_topic('/robot/record', topics.PLANT_RECORD.type)
+        w.write(ch, serialize_message(make_msg(topics.PLANT_RECORD.type, 7, 'world', v)), T0, T0)
+    bag = read_bag(tmp_path / 'r')
+    assert bag.notes == []
+    row = bag.values('robot/record')[0]
+    assert row[bag.column('robot/record', 'fz')] == 2.5
+    assert row[bag.column('robot/record', 'q1')] == 6.5
+    assert row[bag.column('robot/record', 'qd6')] == 17.5
+    assert row[bag.column('robot/record', 'command_age')] == 18.5
+    with pytest.raises(KeyError, match='passivity'):
+        bag.column('robot/record', 'passivity')
 
 
 def test_pose_columns_are_xyz_then_wxyz(tmp_path):
@@ -253,7 +306,7 @@ def test_real_graph_bag_equals_rosbags(tmp_path):
     assert not bag.truncated and bag.notes == []
     assert set(ref) <= set(bag.topics)
     assert bag.count('/ft_sensor/wrench') > 250
-    from oossim_ros.tools.bench_decode import FIELDS, FRAMES
+    from oossim_ros.tools.bench_decode import FRAMES, fields, get_field
     for topic, rows in ref.items():
         rows = sorted(rows, key=lambda r: r[0])   # stable: rosbags yields in log-time order
         typ = bag.topics[topic]
@@ -263,7 +316,7 @@ def test_real_graph_bag_equals_rosbags(tmp_path):
         if typ in FIXED_LAYOUT or hasattr(msgs[0], 'header'):
             np.testing.assert_array_equal(bag.stamp(topic), [stamp_ns(m) for m in msgs])
         if typ in FIXED_LAYOUT:
-            want = [[_get(m, f) for f in FIELDS[typ]] for m in msgs]
+            want = [[get_field(m, f) for f in fields(typ)] for m in msgs]
             np.testing.assert_array_equal(bag.values(topic),
                                           np.array(want).reshape(len(msgs), -1))
         if hasattr(msgs[0], 'header'):
@@ -271,26 +324,24 @@ def test_real_graph_bag_equals_rosbags(tmp_path):
             name = topic.lstrip('/')
             if typ in FIXED_LAYOUT:   # the benchmark synthesises the same frame_ids
                 assert FRAMES.get(name, 'world') == msgs[0].header.frame_id, topic
-    # other types decode through mcap_ros2 like rosbags decodes them
-    for topic in ('/robot/joint_states', '/diagnostics', '/oossim/parameters'):
+    # messages() decodes through mcap_ros2 like rosbags decodes them (other types, and the
+    # records: the plant's joint state)
+    for topic in ('/robot/record', '/diagnostics', '/oossim/parameters'):
         got = bag.messages(topic)
         want = [r[1] for r in sorted(ref[topic], key=lambda r: r[0])]
         assert len(got) == len(want) > 0
-        if topic == '/robot/joint_states':
-            assert [list(m.position) for m in got] == [list(m.position) for m in want]
-            assert [list(m.name) for m in got] == [list(m.name) for m in want]
+        if topic == '/robot/record':
+            assert [list(m.joint_position) for m in got] == \
+                [list(m.joint_position) for m in want]
+            assert [list(m.joint_velocity) for m in got] == \
+                [list(m.joint_velocity) for m in want]
+            assert [m.command_age for m in got] == [m.command_age for m in want]
         elif topic == '/diagnostics':
             assert [[s.name for s in m.status] for m in got] == \
                 [[s.name for s in m.status] for m in want]
         else:
             assert [m.data for m in got] == [m.data for m in want]
     assert 'oossim' in bag.metadata and 'oossim_nodes' in bag.metadata
-
-
-def _get(msg, path: str):
-    for p in path.split('.'):
-        msg = getattr(msg, p)
-    return msg
 
 
 # ---------------------------------------------------------------------------------------------
@@ -484,7 +535,7 @@ def test_corrupt_chunk_is_skipped_with_a_note(fixture_bag, tmp_path):
     assert not bag.truncated
     assert any('unreadable' in n and 'chunk 3' in n for n in bag.notes), bag.notes
     total = sum(bag.count(t) for t in FIXED_TOPICS)
-    assert 0 < total < 6 * 700
+    assert 0 < total < len(FIXED_TOPICS) * 700
 
 
 # ---------------------------------------------------------------------------------------------
