@@ -147,12 +147,70 @@ def test_analysis_modules_import_no_ros():
             assert f'import {ros}' not in text and f'from {ros}' not in text, (name, ros)
 
 
+def test_analysis_modules_name_every_topic_from_topics_py():
+    """No graph topic is spelled out in the analysis code: topics.py names them."""
+    from oossim_ros import topics
+    names = {t.name.lstrip('/') for t in topics.ALL}
+    for name in ('energy', 'contacts', 'fidelity', 'timing', 'report', 'plots', 'sdr'):
+        text = (ROOT / 'oossim_ros' / 'analysis' / f'{name}.py').read_text()
+        literals = {x.lstrip('/') for x in re.findall(
+            r"""['"](/[a-z_]+(?:/[a-z_]+)*|[a-z_]+(?:/[a-z_]+)+)['"]""", text)}
+        assert not names & literals, (name, names & literals)
+
+
+def test_record_fields_feed_the_energy_contact_and_plot_series(tmp_path):
+    """Synthetic records, each field distinct: every figure reads the field it names."""
+    from oossim_interfaces.msg import PlantRecord, SatelliteRecord, TdpaRecord
+    from rclpy.serialization import serialize_message
+    from oossim_ros import topics
+    from oossim_ros.bag_writer import BagWriter
+    t0, n = 1_700_000_000_000_000_000, 6
+    beta = np.arange(6) * 0.1 + 0.05
+    with BagWriter(tmp_path / 'b') as w:
+        ch = {t: w.add_topic('/' + t.name, t.type)
+              for t in (topics.SAT_RECORD, topics.TDPA_RECORD, topics.PLANT_RECORD)}
+        for k in range(n):
+            msgs = {topics.SAT_RECORD: SatelliteRecord(
+                        kinetic_energy=1.0 + k, observed_energy=-0.1 * k,
+                        dissipated_energy=0.01 * k, beta_translation=0.5, beta_rotation=0.25),
+                    topics.TDPA_RECORD: TdpaRecord(
+                        observed=-1.0 * k, dissipated=2.0 * k, passivity=k - 3.0,
+                        channel=-0.5 * k, plant=0.25 * k, beta=(beta * k).tolist()),
+                    topics.PLANT_RECORD: PlantRecord(
+                        joint_position=[9.0] * 6, joint_velocity=[8.0] * 6, command_age=1e-3)}
+            if k in (2, 3):
+                msgs[topics.PLANT_RECORD].contact_wrench.force.y = 5.0 * k
+            for t, m in msgs.items():
+                m.header.stamp.nanosec = k * 1_000_000
+                w.write(ch[t], serialize_message(m), t0 + k * 1_000_000, t0 + k * 1_000_000)
+    r = analyze_bag(read_bag(tmp_path / 'b'))
+    e = r['energy']
+    assert e['integrator']['E_obs_end_J'] == pytest.approx(-0.5)
+    assert e['integrator']['dissipated_end_J'] == pytest.approx(0.05)
+    assert e['integrator']['min_E_obs_time_s'] == pytest.approx(0.005)
+    assert (e['tdpa']['W_end_J'], e['tdpa']['E_d_end_J'], e['tdpa']['W_plus_E_d_end_J']) == \
+        pytest.approx((-5.0, 10.0, 2.0))
+    assert e['tdpa']['passivity_proof_J'] == -3.0 and not e['tdpa']['passive']
+    assert (e['channel']['W_c_end_J'], e['channel']['W_p_end_J'], e['channel']['min_W_c_J']) \
+        == pytest.approx((-2.5, 1.25, -2.5))
+    assert 'energy.kinetic' in r['skipped']           # no satellite/twist
+    c = r['contacts']
+    assert c['source'] == '/robot/record' and c['count'] == 1
+    assert c['peak_force_N'] == 15.0 and c['events'][0]['impulse_N_s'] == \
+        pytest.approx([0.0, 0.025, 0.0])
+    t, b = r['_series']['beta']
+    np.testing.assert_array_equal(b, np.outer(np.arange(n), beta))
+    np.testing.assert_array_equal(r['_series']['force.ground_truth'][1][:, 1],
+                                  [0, 0, 10, 15, 0, 0])
+    assert r['_series']['energy.H_recorded'][1].tolist() == [1.0, 2, 3, 4, 5, 6]
+
+
 # --- known answers from real runs ----------------------------------------------------
 
 def test_free_float_push_impulse_momentum_and_energy(sims):
     r = sims.result('free_float')
     c = r['contacts']
-    assert c['source'] == '/robot/contact_wrench' and c['count'] == 1
+    assert c['source'] == '/robot/record' and c['count'] == 1
     ev = c['events'][0]
     assert ev['impulse_norm_N_s'] == pytest.approx(2.0, rel=0.01)          # 20 N for 0.1 s
     assert ev['impulse_N_s'][0] == pytest.approx(2.0, rel=0.01)
@@ -248,7 +306,7 @@ def test_cli_json_and_plots(sims, tmp_path, capsys):
     out_json, plots = tmp_path / 'figures.json', tmp_path / 'plots'
     assert cli.main([str(bag), '--json', str(out_json), '--plots', str(plots)]) == 0
     text = capsys.readouterr().out
-    assert '== energy' in text and '== contacts (1 from /robot/contact_wrench' in text
+    assert '== energy' in text and '== contacts (1 from /robot/record' in text
     doc = json.loads(out_json.read_text())
     ref = to_json(sims.result('delay_standard'))
     assert doc['energy']['tdpa']['passivity_proof_J'] == ref['energy']['tdpa']['passivity_proof_J']
@@ -282,10 +340,12 @@ def test_cli_bag_with_few_topics_names_what_is_missing(sims, capsys):
     out = capsys.readouterr().out
     notes = [line for line in out.splitlines() if line.startswith('note: ')]
     missing = next(line for line in notes if line.startswith('note: missing topics: '))
-    for t in ('/satellite/twist', '/tdpa/energy', '/robot/contact_wrench', '/diagnostics'):
+    for t in ('/satellite/twist', '/satellite/record', '/tdpa/record', '/robot/record',
+              '/diagnostics'):
         assert t in missing
     assert '/ft_sensor/wrench' not in missing and '/clock' not in missing
-    assert any('skipped energy.tdpa: missing /tdpa/energy' in n for n in notes)
+    assert any('skipped energy.tdpa: missing /tdpa/record' in n for n in notes)
+    assert any('skipped energy.integrator: missing /satellite/record' in n for n in notes)
     assert any('events from /ft_sensor/wrench' in n for n in notes)
     assert out.index('note: missing topics') < out.index('== run ==')
     assert re.search(r'^ +steps +200$', out, re.M)

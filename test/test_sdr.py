@@ -81,7 +81,7 @@ def test_a_pulse_with_a_sample_missing_is_skipped_and_named():
     res = compute_sdr(inp)
     assert [p.index for p in res.pulses] == [i for i in range(18) if i not in (0, 3)]
     assert [(i, why.split(' at ')[0]) for i, _, why in res.skipped] == [
-        (0, 'no sample of satellite/twist'), (3, 'no sample of robot/contact_wrench')]
+        (0, 'no sample of satellite/twist'), (3, 'no sample of robot/record')]
     assert all(p.sdr_robot == pytest.approx(1.0, abs=1e-12) for p in res.pulses)
     assert 'pulse 0 (t = ' in res.table() and res.to_json()['skipped'][1]['index'] == 3
 
