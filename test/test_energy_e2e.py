@@ -65,7 +65,8 @@ def test_delay_models_through_the_graph(tmp_path):
     losses counted, the loop still runs every step."""
     import numpy as np
     from rclpy.serialization import deserialize_message
-    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from geometry_msgs.msg import WrenchStamped
+    from oossim_interfaces.msg import DelayRecord
     from bag_io import per_step, read_topics
     bag = tmp_path / 'bag'
     r = run_graph(['--delay-ms', '10', '--jitter-ms', '4', '--loss', '0.1',
@@ -76,8 +77,12 @@ def test_delay_models_through_the_graph(tmp_path):
 
     def steps(topic, typ):      # one message per step (a lockstep re-send repeats a step)
         return [deserialize_message(raw, typ) for raw in per_step(data[topic])]
-    eff = np.array([[m.vector.x, m.vector.y] for m in steps('/delay/effective', Vector3Stamped)])
+    rec = steps('/delay/record', DelayRecord)
+    eff = np.array([[m.command_delay, m.measurement_delay] for m in rec])
     assert len(eff) == 501 and len(per_step(data['/delay/wrench'])) == 501
+    # the configured delay (no variation), and no transport lag in lockstep
+    assert all(m.requested_delay == pytest.approx(0.010) and m.transport_lag == 0.0
+               for m in rec)
     assert eff[:, 0].min() >= 0.010 - 1e-12
     assert eff[:, 1].min() == pytest.approx(0.003) and eff[:, 1].max() == pytest.approx(0.003)
     assert eff[:, 0].max() > 0.014          # jitter and losses lengthen the delay

@@ -143,7 +143,7 @@ def test_bad_messages_are_rejected_counted_and_never_integrated(tmp_path, run_si
     assert proc.returncode == 0
     clean = run_sim('--duration', '1.5', '--seed', '7', name='clean')
     dirty, ref = read_topics(bag), read_topics(clean.bag)
-    for topic in ('/satellite/twist', '/tdpa/twist', '/tdpa/energy', '/robot/tcp_pose'):
+    for topic in ('/satellite/twist', '/tdpa/twist', '/tdpa/record', '/robot/tcp_pose'):
         assert per_step(dirty[topic]) == per_step(ref[topic]), topic
     counts = {}
     for _, m, _ in dirty['/diagnostics']:

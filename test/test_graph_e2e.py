@@ -71,7 +71,7 @@ def test_contact_bounce_does_not_gain_energy(contact_run):
     data = read_topics(contact_run.bag)
     force = np.array([m.wrench.force.x for _, m, _ in data['/ft_sensor/wrench']])
     vx = np.array([m.twist.linear.x for _, m, _ in data['/satellite/twist']])
-    truth = np.array([m.wrench.force.x for _, m, _ in data['/robot/contact_wrench']])
+    truth = np.array([m.contact_wrench.force.x for _, m, _ in data['/robot/record']])
     assert truth.min() < -50, 'the mock-up never touched the contact object'
     contact = np.flatnonzero(truth < -1.0)
     before, after = vx[contact[0] - 5], vx[contact[-1] + 5:]

@@ -123,7 +123,7 @@ def test_writers_the_recorder_cannot_match_do_not_hold_the_start(tmp_path):
         node = rclpy.create_node('foreign', context=ctx)
         node.create_publisher(TwistStamped, 'satellite/twist',
                               QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
-        node.create_publisher(String, 'tdpa/energy', 10)
+        node.create_publisher(String, 'tdpa/record', 10)
         r = wait_graph(start_graph(['--duration', '0.5', '--out', bag, '--set',
                                     'robot_plant.startup_timeout=20'],
                                    dict(os.environ, OOSSIM_DOMAIN_ID=str(domain))), 120)
