@@ -231,9 +231,10 @@ def test_sigint_stops_everything_and_leaves_a_readable_bag(tmp_path):
     data = read_topics(bag)
     n = len(data['/clock'])
     assert n > 50, n
-    # the loop's topics were all recorded up to the stop (within the last few steps)
+    # the loop's topics were all recorded up to the stop, within the steps in flight: the
+    # plant runs up to its pipeline depth (3) ahead of the commands, so 3 + 1 steps
     for name in PER_STEP:
-        assert abs(len(data[name]) - n) <= 3, (name, len(data[name]), n)
+        assert abs(len(data[name]) - n) <= 3 + 1, (name, len(data[name]), n)
 
 
 def test_composed_process_gives_the_same_results(run_sim, contact_run):
