@@ -159,10 +159,14 @@ class _MujocoPhysics(_Physics):
         # direct solref is per unit of the row's diagonal inverse inertia (efc_diagApprox =
         # body_invweight0 of the mock-up): see carrier_plant for the derivation
         a_hat = float(m.body_invweight0[self._body, 0])
-        scale = (1.0 - CONTACT_IMPEDANCE) * a_hat / FACE_CONTACTS
-        solref = (-stiffness * scale, -damping * scale)
-        m.geom_solref[m.geom('wall').id] = solref
-        m.geom_solref[self._geom] = solref
+        self._solref_scale = (1.0 - CONTACT_IMPEDANCE) * a_hat / FACE_CONTACTS
+        self._wall = m.geom('wall').id
+        self.set_contact(stiffness, damping)
+
+    def set_contact(self, stiffness: float, damping: float) -> None:
+        solref = (-stiffness * self._solref_scale, -damping * self._solref_scale)
+        self.model.geom_solref[self._wall] = solref
+        self.model.geom_solref[self._geom] = solref
 
     @property
     def q(self) -> np.ndarray:
@@ -252,8 +256,7 @@ class _PinocchioPhysics(_Physics):
         self._corners = desc.box_corners()
         self.payload = desc.payload
         self.wall_x, self.wall_on = wall_x, wall_on
-        self.k_corner = stiffness / FACE_CONTACTS
-        self.d_corner = damping / FACE_CONTACTS
+        self.set_contact(stiffness, damping)
         self.q = np.zeros(self.model.nq)
         self.v = np.zeros(self.model.nv)
         self._ext = np.zeros(6)
@@ -261,6 +264,10 @@ class _PinocchioPhysics(_Physics):
         self._contacts: list[tuple[np.ndarray, float, float]] = []   # (point, force, depth)
         self._contact_force = np.zeros(3)
         self._contact_torque_com = np.zeros(3)
+
+    def set_contact(self, stiffness: float, damping: float) -> None:
+        self.k_corner = stiffness / FACE_CONTACTS
+        self.d_corner = damping / FACE_CONTACTS
 
     def set_state(self, q, v) -> None:
         self.q = np.array(q, float)
@@ -718,6 +725,11 @@ class ArmPlant(Plant):
         self._p_d, self._r_d = self._fk(clipped)
         q_s, qd_s = self.fifo.push((clipped, qdt))
         self._servo_period(q_s, qd_s)
+
+    def set_contact(self, stiffness: float, damping: float) -> None:
+        """The wall's stiffness (N/m) and damping (N·s/m) from the next period on."""
+        self.contact_stiffness, self.contact_damping = float(stiffness), float(damping)
+        self.physics.set_contact(self.contact_stiffness, self.contact_damping)
 
     def set_external_wrench(self, wrench_world: Sequence[float]) -> None:
         """Extra push on the mock-up COM, [f, τ] world axes (held until changed)."""

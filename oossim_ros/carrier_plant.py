@@ -231,10 +231,8 @@ class CarrierPlant(Plant):
         self._site = m.site('ft_sensor').id
         # contact calibration: direct solref is per unit of the row's inverse inertia
         a_hat = float(m.body_invweight0[self._body, 0])
-        scale = (1.0 - CONTACT_IMPEDANCE) * a_hat / FACE_CONTACTS
-        solref = (-self.contact_stiffness * scale, -self.contact_damping * scale)
-        m.geom_solref[self._wall] = solref
-        m.geom_solref[self._geom] = solref
+        self._solref_scale = (1.0 - CONTACT_IMPEDANCE) * a_hat / FACE_CONTACTS
+        self.set_contact(self.contact_stiffness, self.contact_damping)
 
         self.servo_gains = dict(kp_lin=kp_lin, kd_lin=kd_lin, kp_rot=kp_rot, kd_rot=kd_rot)
         self._kp = np.array([kp_lin] * 3 + [kp_rot] * 3)
@@ -346,6 +344,13 @@ class CarrierPlant(Plant):
         self._servo(self._p_d, self._q_d, cmd)       # outputs: setpoint of now, command held
         mujoco.mj_forwardSkip(m, d, mujoco.mjtStage.mjSTAGE_VEL, 0)
         self._k += 1
+
+    def set_contact(self, stiffness: float, damping: float) -> None:
+        """The wall's stiffness (N/m) and damping (N·s/m) from the next period on."""
+        self.contact_stiffness, self.contact_damping = float(stiffness), float(damping)
+        k = self._solref_scale
+        self.model.geom_solref[self._wall] = (-stiffness * k, -damping * k)
+        self.model.geom_solref[self._geom] = (-stiffness * k, -damping * k)
 
     def set_external_wrench(self, wrench_world: Sequence[float]) -> None:
         """Extra push on the mock-up COM, [f, τ] world axes (held until changed)."""

@@ -155,6 +155,31 @@ class DelayModel:
         self.last_index = -1
         self.last_mu = self.delay
         self.last_arrival: int | None = None
+        self._target = self.delay
+        self._arrived: dict[int, np.ndarray] = {}   # arrived, not output yet (catching up)
+        self._catching_up = False
+
+    def retune(self, delay: int, variation: int, jitter: int, loss_probability: float,
+               loss_burst_length: float) -> None:
+        """New settings from the next step (ValueError, nothing changed, if invalid). A
+        new mean delay is reached one sample per step: a longer one holds the output a
+        step at a time, a shorter one takes every other sample meanwhile, so no stretch
+        of the input is repeated or left out; variation, jitter and loss (stochastic, no
+        history to keep continuous) change at once."""
+        probe = DelayModel(delay, variation=variation, variation_kind=self.variation_kind,
+                           variation_period=self.variation_period, jitter=jitter,
+                           loss_probability=loss_probability,
+                           loss_burst_length=loss_burst_length)
+        self._catching_up = self._catching_up or probe.delay < self.delay
+        self._target = probe.delay
+        self.variation, self.jitter = probe.variation, probe.jitter
+        self.variation_step = probe.variation_step
+        self.loss_probability = probe.loss_probability
+        self.loss_burst_length = probe.loss_burst_length
+        self._to_bad, self._to_good = probe._to_bad, probe._to_good
+        self._walk = min(max(self._walk, -variation), variation)
+        if self.delay < self.variation:           # µ never below 0 on the way
+            self.delay = self.variation
 
     @property
     def mu_min(self) -> int:
@@ -203,6 +228,8 @@ class DelayModel:
         ``shorten``: samples taken off the delay this step (the transport's own lag),
         never below 0."""
         k = self.steps if step is None else step
+        if self.delay != self._target:
+            self.delay += 1 if self._target > self.delay else -1
         value = np.asarray(value, float)
         if self._out is None:
             self._out = value.copy() if self.fill == 'first' else np.zeros_like(value)
@@ -224,8 +251,19 @@ class DelayModel:
         for j, v in due:
             if j < self._index:
                 self.reordered += 1
-            elif j > newest:
-                newest, out = j, v
+            elif j > self._index:
+                self._arrived[j] = v
+        if self._arrived:
+            # after a shorter delay was set, the output catches up two samples a step
+            limit = self._index + 2 if self._catching_up else math.inf
+            ready = [j for j in self._arrived if j <= limit]
+            if ready:
+                newest = max(ready)
+                out = self._arrived[newest]
+                for j in [j for j in self._arrived if j <= newest]:
+                    del self._arrived[j]
+        if self._catching_up and k - max(newest, self._index) <= self._target:
+            self._catching_up = False
         if newest > self._index:
             self._index, self._out = newest, out
         elif self._index >= 0:

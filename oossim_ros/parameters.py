@@ -6,6 +6,7 @@ against the same table before anything starts.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -29,6 +30,7 @@ class Spec:
     choices: tuple = ()
     length: int | None = None      # exact length of an array parameter
     unit: str = ''
+    live: bool = False             # may change during a run (ros2 param set), at a step
 
     def allowed(self) -> str:
         if self.choices:
@@ -103,22 +105,29 @@ def _b(name, default, description):
     return Spec(name, BOOL, bool(default), description)
 
 
+def live(spec: Spec) -> Spec:
+    """The parameter may be set during a run; it takes effect at a step boundary."""
+    return dataclasses.replace(spec, live=True)
+
+
 def _delay_path(prefix: str, what: str) -> list[Spec]:
-    """Parameters of one delay model (see delay_line.DelayModel)."""
+    """Parameters of one delay model (see delay_line.DelayModel); the command path's
+    delay, variation, jitter and loss are live."""
+    on = live if not prefix else (lambda s: s)
     return [
-        _d(prefix + 'delay_ms', 0.0, f'{what}: mean delay; mu = round(delay/T) samples',
-           0, 5000, 'ms'),
-        _d(prefix + 'variation_ms', 0.0, f'{what}: amplitude of the time-varying delay '
-           '(<= delay_ms)', 0, 5000, 'ms'),
+        on(_d(prefix + 'delay_ms', 0.0, f'{what}: mean delay; mu = round(delay/T) samples (a '
+              'change is reached one sample per step)', 0, 5000, 'ms')),
+        on(_d(prefix + 'variation_ms', 0.0, f'{what}: amplitude of the time-varying delay '
+              '(<= delay_ms)', 0, 5000, 'ms')),
         _s(prefix + 'variation_kind', 'none', f'{what}: how the delay varies',
            ['none', 'sine', 'random']),
         _d(prefix + 'variation_period', 1.0, f'{what}: period of the variation', 1e-3, 1e5, 's'),
-        _d(prefix + 'jitter_ms', 0.0, f'{what}: per-message random extra delay, up to',
-           0, 5000, 'ms'),
-        _d(prefix + 'loss_probability', 0.0, f'{what}: probability a message is lost '
-           '(the receiver holds the last one)', 0, 0.99),
-        _d(prefix + 'loss_burst_length', 0.0, f'{what}: mean burst of losses '
-           '(0: independent)', 0, 1e4, 'messages'),
+        on(_d(prefix + 'jitter_ms', 0.0, f'{what}: per-message random extra delay, up to',
+              0, 5000, 'ms')),
+        on(_d(prefix + 'loss_probability', 0.0, f'{what}: probability a message is lost '
+              '(the receiver holds the last one)', 0, 0.99)),
+        on(_d(prefix + 'loss_burst_length', 0.0, f'{what}: mean burst of losses '
+              '(0: independent)', 0, 1e4, 'messages')),
         _s(prefix + 'initial_fill', 'first', f'{what}: output before the first arrival: '
            'the first input or zeros', ['first', 'zero']),
     ]
@@ -151,11 +160,12 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'kg*m^2'),
         _b('compensate_inertia', True,
            "remove the payload's inertial load (from the sensor frame's measured motion)"),
-        _d('noise_force_std', 0.2, 'standard deviation of the Gaussian force noise', 0, 1e3, 'N'),
-        _d('noise_torque_std', 0.02, 'standard deviation of the Gaussian torque noise',
-           0, 1e3, 'N*m'),
-        _v('bias', [0.0] * 6, 'sensor bias added to the raw wrench (removed by ~/tare)',
-           -1e4, 1e4),
+        live(_d('noise_force_std', 0.2, 'standard deviation of the Gaussian force noise', 0,
+                1e3, 'N')),
+        live(_d('noise_torque_std', 0.02, 'standard deviation of the Gaussian torque noise',
+                0, 1e3, 'N*m')),
+        live(_v('bias', [0.0] * 6, 'sensor bias added to the raw wrench (removed by ~/tare)',
+                -1e4, 1e4)),
         _d('filter_cutoff', 0.0, "cut-off of the sensor's 2nd-order Butterworth low-pass "
            '(0: off; at most 0.45/T)', 0, 1e5, 'Hz'),
         _d('range_force', 2500.0, 'measuring range per force axis (saturation beyond)',
@@ -196,9 +206,13 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
     ],
     'tdpa': [
         *GRAPH, DIAG_PERIOD, INPUT_DEPTH,
-        _s('pc_mode', 'standard', 'passivity controller: off (observer only), standard '
-           '(scalar damper) or optimal (per-axis damping closest to the undelayed twist)',
-           ['off', 'standard', 'optimal']),
+        live(_s('pc_mode', 'standard', 'passivity controller: off (observer only), standard '
+                '(scalar damper) or optimal (per-axis damping closest to the undelayed twist); '
+                'a switch during a run is bumpless (see switch_fade)',
+                ['off', 'standard', 'optimal'])),
+        _d('switch_fade', 0.2, 'a pc_mode switch during a run: the command continues the last '
+           'correction and the difference fades out over this time; switched on, the '
+           'deficit left while off is written off', 0, 10, 's'),
         _d('beta_max', 1.0, 'saturation of the damping beta', 0, 1e6, 'm/(N*s)'),
         _d('force_epsilon', 1e-3, 'below this |F| no damping is applied (energy kept pending)',
            0, 1e3, 'N'),
@@ -269,8 +283,8 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'initial sensor attitude quaternion w, x, y, z', -1, 1),
         _b('contact_enabled', True, 'place the contact object (a wall facing -x)'),
         _d('contact_position', 1.665, 'x of the contact object face (world)', -100, 100, 'm'),
-        _d('contact_stiffness', 2e4, 'contact stiffness', 1.0, 1e8, 'N/m'),
-        _d('contact_damping', 50.0, 'contact damping', 0.0, 1e6, 'N*s/m'),
+        live(_d('contact_stiffness', 2e4, 'contact stiffness', 1.0, 1e8, 'N/m')),
+        live(_d('contact_damping', 50.0, 'contact damping', 0.0, 1e6, 'N*s/m')),
         Spec('push_schedule', DOUBLE_ARRAY, [0.0] * 8,
              'scripted pushes on the mock-up COM, groups of (start s, duration s, fx, fy, fz, '
              'tx, ty, tz) in world axes; duration 0: none', -1e5, 1e5),

@@ -89,8 +89,29 @@ class PassivityController:
         self.dissipated = 0.0
         self.channel = 0.0       # W_c: delay + controller + plant, from the measured twist
         self.saturations = 0
+        self.written_off = 0.0   # deficit left from a time the controller was off (J)
         self._in_flight: deque[float] = deque(maxlen=plant_lag_periods)
         self._channel = np.zeros(6)      # c_c: the channel's correction of v2
+        self._last_u: np.ndarray | None = None     # u = v2 − v1d of the last cycle
+        self._fade: tuple[np.ndarray | None, int, int] | None = None   # (offset, left, n)
+
+    def set_mode(self, mode: str, fade_steps: int) -> float:
+        """Switch the controller between cycles, bumpless: the next command continues the
+        last one's correction u = v2 − v1d, and the difference the switch makes fades out
+        over ``fade_steps`` cycles (counted in E_d like any correction). Switched on, it
+        keeps the port passive from the end of the fade: the deficit −(W + E_d) left
+        while it was off, and what the fade holds back of its damping, are written off
+        (``written_off``, J; the first part is returned)."""
+        if mode not in PC_MODES:
+            raise ValueError(f'pc_mode must be one of {PC_MODES}, got {mode!r}')
+        gone = 0.0
+        if self.mode == 'off' and mode != 'off':
+            gone = max(0.0, -(self.observed + self.dissipated + self.written_off))
+            self.written_off += gone
+        self.mode = mode
+        if fade_steps > 0 and self._last_u is not None:
+            self._fade = (None, fade_steps, fade_steps)
+        return gone
 
     def _channel_correction(self, wrench: np.ndarray, norm2: float) -> np.ndarray:
         """c_c(k): moves by at most ``correction_step`` (angular part:
@@ -123,9 +144,11 @@ class PassivityController:
             self.channel += T * float(wrench @ (v_measured - v1))
             if self.observer == 'channel' and self.mode != 'off':
                 self._channel = self._channel_correction(wrench, norm2)
+            elif self.observer == 'channel':         # off: the correction ramps out
+                self._channel = self._channel_correction(wrench, -1.0)
         before = self.dissipated
         self.dissipated += T * float(wrench @ self._channel)
-        energy = -(self.observed + self.dissipated)          # delay port: −(W + E_d)
+        energy = -(self.observed + self.dissipated + self.written_off)   # −(W + E_d)
         saturated = False
         if self.mode == 'standard' and energy > 0 and norm2 > self.force_epsilon ** 2:
             beta = energy / (T * norm2)
@@ -144,11 +167,23 @@ class PassivityController:
             beta_vec = np.array(betas)
         else:
             beta_vec = np.zeros(6)
+        u = beta_vec * wrench + self._channel
+        if self._fade is not None:                   # bumpless after a mode switch
+            offset, left, n = self._fade
+            if offset is None:
+                offset = self._last_u - u
+            extra = offset * (left / n)
+            work = T * float(wrench @ extra)
+            self.dissipated += work
+            if work < 0 and self.mode != 'off':   # what the fade held back is written off:
+                self.written_off -= work          # the controller asks it back no later
+            u = u + extra
+            self._fade = (offset, left - 1, n) if left > 1 else None
+        self._last_u = u
         self._in_flight.append(self.dissipated - before)
         plant = self.channel - self.observed - self.dissipated if v_measured is not None else 0.0
-        return PassivityOutput(v1_delayed + beta_vec * wrench + self._channel, beta_vec,
-                               self.observed, self.dissipated, saturated, self.channel,
-                               plant, self._channel.copy())
+        return PassivityOutput(v1_delayed + u, beta_vec, self.observed, self.dissipated,
+                               saturated, self.channel, plant, self._channel.copy())
 
 
 def optimal_beta(force: Sequence[float], error: Sequence[float], energy: float,

@@ -59,6 +59,9 @@ class StepperSink(Protocol):
     def resend(self, k: int) -> None:
         """Publish state k again (the loop lost its command)."""
 
+    def before_advance(self, k: int) -> None:
+        """The physics is about to run the period k → k+1 (a step boundary)."""
+
     def step_done(self, k: int) -> None:
         """Step k − 1 is complete (its command applied, its state k published)."""
 
@@ -220,6 +223,7 @@ class PlantStepper:
     def _advance(self, now: float) -> None:
         """Physics k → k+1 on the oldest pending command."""
         T = self.cfg.period
+        self.sink.before_advance(self.k)
         self.push = self.pushes.mean_over(self.k * T, T)
         self.plant.set_external_wrench(self.push)
         self.plant.advance()

@@ -36,6 +36,9 @@ ROBOT_STATUS = Topic('robot/status', 'diagnostic_msgs/msg/DiagnosticStatus', lat
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 DIAGNOSTICS = Topic('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 PARAMETERS = Topic('oossim/parameters', 'std_msgs/msg/String', latched=True)
+# A live parameter change (ros2 param set), YAML {node, step, stamp_ns, changes: {name:
+# {old, new}}, ...}, published when it took effect (at a step boundary).
+PARAMETER_CHANGES = Topic('oossim/parameter_changes', 'std_msgs/msg/String')
 # The recorder's matched publishers per topic (YAML {name: count}); the plant starts once
 # the recorder has matched every writer it sees, so the bag has every step. Not recorded.
 RECORDER_MATCHED = Topic('recorder/matched', 'std_msgs/msg/String', latched=True)
@@ -64,10 +67,11 @@ LAYOUTS: dict[str, tuple[str, ...]] = {
 # Everything the recorder stores by default.
 ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_RECORD, DELAY_TWIST, DELAY_RECORD,
        DELAY_WRENCH, TDPA_TWIST, TDPA_RECORD, TCP_POSE, TCP_TWIST, TCP_ACCEL, PLANT_RECORD,
-       ROBOT_STATUS, CLOCK, DIAGNOSTICS, PARAMETERS]
+       ROBOT_STATUS, CLOCK, DIAGNOSTICS, PARAMETERS, PARAMETER_CHANGES]
 # Published exactly once per simulation step (lockstep).
 # (delay/wrench only exists when delay_channel.measurement_path is on)
-PER_STEP = [t for t in ALL if t not in (DIAGNOSTICS, PARAMETERS, DELAY_WRENCH, ROBOT_STATUS)]
+PER_STEP = [t for t in ALL if t not in (DIAGNOSTICS, PARAMETERS, PARAMETER_CHANGES,
+                                        DELAY_WRENCH, ROBOT_STATUS)]
 # Subscribers each loop topic has in the graph, besides the recorder: the plant waits
 # until all of them are discovered before step 0, so no node misses the first steps.
 LOOP_CONSUMERS = {FT_RAW: 1, TCP_POSE: 2, TCP_TWIST: 2, TCP_ACCEL: 1, FT_WRENCH: 2,

@@ -349,3 +349,24 @@ def test_cli_bag_with_few_topics_names_what_is_missing(sims, capsys):
     assert any('events from /ft_sensor/wrench' in n for n in notes)
     assert out.index('note: missing topics') < out.index('== run ==')
     assert re.search(r'^ +steps +200$', out, re.M)
+
+
+def test_loop_delay_joins_the_plant_command_age_with_the_delay_output_age():
+    """Step j applied the command of step j − age/T + 1; the loop delay there is the delay
+    channel's output age at that command's step plus the age beyond one step."""
+    from oossim_ros.analysis.timing import loop_delay_figures
+    T = 1e-3
+    steps = np.arange(1, 1001)
+    age = np.where(steps % 10 == 0, 3 * T, T)             # 1 step in 10 arrives 2 late
+    delay_stamps = np.arange(0, 1001) * 1_000_000
+    out_age = np.full(1001, 0.020)
+    r = loop_delay_figures(steps * 1_000_000, age, delay_stamps, np.full(1001, 0.020),
+                           out_age, T)
+    assert r['samples'] == 1000
+    assert r['achieved_p50_ms'] == pytest.approx(20.0)
+    assert r['exact_share'] == pytest.approx(0.9) and r['within_1ms_share'] == pytest.approx(0.9)
+    assert r['command_age_p99_ms'] == pytest.approx(3.0)
+    # a command whose step the delay record lacks is left out
+    r = loop_delay_figures(steps * 1_000_000, age, delay_stamps[:500], np.full(500, 0.02),
+                           out_age[:500], T)
+    assert r['samples'] < 1000

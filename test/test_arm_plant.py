@@ -399,3 +399,20 @@ def test_step_rate(backend):
     rate = cpu              # this process's own speed, not what other jobs leave of it
     assert p.contact_penetration()[1] == 4
     assert rate > 300
+
+
+@pytest.mark.parametrize('backend', ['mujoco', 'pinocchio'])
+def test_wall_stiffness_changes_during_a_run(backend):
+    """set_contact: from the next period the wall pushes back with the new stiffness (the
+    penetration barely changes in one period, so the force about doubles)."""
+    p = ArmPlant(backend=backend)
+    p.set_velocity([0.05, 0, 0, 0, 0, 0])
+    for _ in range(450):                       # 15 mm gap at 0.05 m/s: pressed in by now
+        p.step([0.05, 0, 0, 0, 0, 0])
+    f1 = p.contact_wrench_world()[0]
+    p.set_contact(4e4, 50.0)
+    p.step([0.05, 0, 0, 0, 0, 0])
+    f2 = p.contact_wrench_world()[0]
+    assert f1 < -5.0, f1
+    assert 1.6 * f1 > f2 > 2.4 * f1, (f1, f2)
+    assert p.contact_stiffness == 4e4

@@ -180,3 +180,28 @@ def test_missing_steps_and_a_shortened_delay():
     assert got == [0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0] and s.last_delay == 3
     z = DelayModel(2)
     assert [z.push(np.array([float(k)]), shorten=9)[0] for k in range(3)] == [0.0, 1.0, 2.0]
+
+
+@pytest.mark.parametrize('start, new', [(5, 12), (12, 3)])
+def test_delay_change_slews_one_sample_per_step(start, new):
+    """A live delay change: the output never goes back, never repeats a sample more than
+    once in a row and never leaves out more than one input per step; then the new delay."""
+    from oossim_ros.delay_line import DelayModel
+    m = DelayModel(start)
+    idx = []
+    for k in range(80):
+        if k == 30:
+            m.retune(new, 0, 0, 0.0, 0.0)
+        idx.append(m.push(np.array([float(k)]))[0])
+    d = np.diff(idx[35:])
+    assert np.all(d >= 0) and np.all(d <= 2)
+    assert not np.any((d[:-1] == 0) & (d[1:] == 0))          # no sample held twice
+    assert m.last_delay == new and idx[-1] == 79 - new
+
+
+def test_delay_retune_refuses_an_invalid_setting_and_keeps_the_old():
+    from oossim_ros.delay_line import DelayModel
+    m = DelayModel(5, variation=2, variation_kind='sine')
+    with pytest.raises(ValueError, match='variation'):
+        m.retune(1, 2, 0, 0.0, 0.0)
+    assert m.variation == 2 and m._target == 5

@@ -186,6 +186,24 @@ def test_realtime_mode_runs_on_the_wall_clock(run_sim):
     assert time.monotonic() - t0 > 1.0
 
 
+def test_realtime_keeps_time_and_records_every_step(run_sim):
+    """250 Hz for 3 s: simulated time keeps up with the wall clock (a tolerant ratio: a
+    loaded machine delays ticks, the plant then runs the due steps), and every step the
+    plant ran is in the bag once."""
+    r = run_sim('--timing', 'realtime', '--rate', '250', '--duration', '3.0',
+                '--delay-ms', '20')
+    assert r.returncode == 0, r.stderr
+    data = read_topics(r.bag)
+    plant = [m for _, m, _ in data['/diagnostics'] if m.status[0].name == 'robot_plant'][-1]
+    timing = {kv.key: float(kv.value) for kv in plant.status[1].values}
+    assert 750 * 4e-3 / (timing['wall_time_ms'] * 1e-3) >= 0.9, timing
+    for name in ('/clock', '/robot/tcp_pose', '/robot/record'):
+        stamps = [stamp_ns(m) for _, m, _ in data[name]]
+        assert stamps == [k * 4_000_000 for k in range(751)], name
+    age = np.array([m.command_age for _, m, _ in data['/robot/record']])
+    assert np.all(age[1:] >= 4e-3 - 1e-12)        # a command is at least one step old
+
+
 def processes_in_domain(domain: int) -> list[int]:
     """PIDs of live processes started with this ROS_DOMAIN_ID."""
     from pathlib import Path

@@ -132,16 +132,14 @@ rclpy.try_shutdown()
 """
 
 
-def empty_plant() -> PlantRecord:
-    """Empty joint arrays (a plant without joints): rmw_serialize, i.e.
-    rclpy.serialization.serialize_message, then returns 8 bytes too many (its size
-    estimate pads the empty float64 sequences), which rosbags rejects ("CDR message size
-    mismatch"); the middleware sends the exact size, and that is what a recorder writes."""
+def sent_plant() -> PlantRecord:
     m = PlantRecord()
     m.header.stamp.sec, m.header.stamp.nanosec = 1_700_000_100, 7
     m.header.frame_id = 'world_2'
     m.contact_wrench.force.x, m.contact_wrench.torque.y = 25.0, 5.25
-    m.command_stamp_ns, m.late_steps, m.overruns = T0 + 2, 2, 2**32 - 3
+    m.joint_position = [0.1 * j for j in range(6)]
+    m.joint_velocity = [-0.5 * j for j in range(6)]
+    m.command_age = 0.003
     return m
 
 
@@ -156,7 +154,7 @@ def wire():
     sub = subprocess.Popen([sys.executable, '-c', SUBSCRIBER], env=env, text=True,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     pub = subprocess.Popen([sys.executable, '-c', PUBLISHER, serialize_message(tdpa_sample()).hex(),
-                            serialize_message(empty_plant()).hex()],
+                            serialize_message(sent_plant()).hex()],
                            env=env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         sub_out, sub_err = sub.communicate(timeout=60)
@@ -195,14 +193,11 @@ def plant_samples() -> list[PlantRecord]:
         m = PlantRecord()
         m.header.stamp.sec, m.header.stamp.nanosec = 1_700_000_000 + i, 1000 * i
         m.header.frame_id = f'world_{i}'
-        n = 6 - 2 * i
-        m.joint_names = [f'a{j + 1}' for j in range(n)]
-        m.joint_position = [0.1 * j - i for j in range(n)]
-        m.joint_velocity = [-1.0 / (j + 1) for j in range(n)]
+        m.joint_position = [0.1 * j - i for j in range(6)]
+        m.joint_velocity = [-1.0 / (j + 1) for j in range(6)]
         m.contact_wrench.force.x, m.contact_wrench.force.z = 12.5 * i, -1e-300
         m.contact_wrench.torque.y = 3.25 + i
-        m.command_stamp_ns = -1 if i == 0 else T0 + i
-        m.late_steps, m.overruns = i, 2**32 - 1 - i
+        m.command_age = 0.001 * (i + 1)
         out.append(m)
     return out
 
@@ -255,16 +250,15 @@ def test_bag_with_plant_record_decodes(tmp_path):
     by_rosbags, decoded = read_plant_bag(bag)
     assert [plain(m) for m in by_rosbags] == [plain(m) for m in msgs]
     assert [plain(m) for m in decoded] == [plain(m) for m in msgs]
-    assert all(isinstance(plain(m)['late_steps'], int) for m in decoded)
+    assert all(isinstance(plain(m)['command_age'], float) for m in decoded)
 
 
-def test_bag_of_received_plant_record_with_empty_arrays(tmp_path, wire):
-    """What the recorder writes: the bytes as received, here with empty joint arrays."""
+def test_bag_of_a_received_plant_record(tmp_path, wire):
+    """What the recorder writes: the bytes as received from another process."""
     bag = tmp_path / 'received'
     write_plant_bag(bag, [wire['plant']])
     by_rosbags, by_mcap_ros2 = read_plant_bag(bag)
-    want = plain(empty_plant())
-    assert want['joint_names'] == want['joint_position'] == want['joint_velocity'] == []
+    want = plain(sent_plant())
     assert [plain(m) for m in by_rosbags] == [plain(m) for m in by_mcap_ros2] == [want]
 
 

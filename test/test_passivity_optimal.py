@@ -223,3 +223,35 @@ def test_optimal_step_timing():
           f'{solve:.1f} µs/call')
     assert not out.saturated and np.count_nonzero(out.beta) > 0
     assert best < 200
+
+
+def test_mode_switch_is_bumpless_and_starts_passive():
+    """A contact with a delayed twist: switching the controller off mid-contact and on again
+    changes the command per cycle no more than the contact itself does (the difference the
+    switch makes fades out), and the switch on writes off the deficit left while off."""
+    from oossim_ros.passivity import PassivityController
+    T, n = 1e-3, 800
+    pc = PassivityController(T, 'standard', beta_max=1.0)
+    t = np.arange(n) * T
+    force = np.zeros((n, 6))
+    force[:, 0] = -200 * np.sin(np.pi * t / (n * T))             # one push, 0.8 s
+    v1 = np.zeros((n, 6))
+    v1[:, 0] = 0.05 * np.cos(np.pi * t / (n * T))
+    v1d = np.vstack([np.repeat(v1[:1], 20, 0), v1[:-20]])       # 20 ms delay
+    u = []
+    for k in range(n):
+        if k == 200:
+            assert pc.set_mode('off', 100) == 0.0
+        if k == 500:
+            assert pc.set_mode('standard', 100) > 0.0        # the deficit while off
+            assert pc.observed + pc.dissipated + pc.written_off == pytest.approx(0.0, abs=1e-12)
+        out = pc.step(force[k], v1[k], v1d[k])
+        u.append(out.command - v1d[k])
+    u = np.array(u)[:, 0]
+    du = np.abs(np.diff(u))
+    normal = du[np.r_[5:195, 505:795]].max()                   # never more than this
+    assert du[195:305].max() <= 1.5 * normal
+    assert du[495:605].max() <= 1.5 * normal
+    assert np.abs(u[305:495]).max() < 1e-15                   # off: no correction left
+    assert abs(u[199]) > 1e-3                                  # (it was correcting)
+    assert pc.observed + pc.dissipated + pc.written_off >= -1e-12

@@ -37,6 +37,9 @@ class Sink:
     def resend(self, k):
         self.resent.append(k)
 
+    def before_advance(self, k):
+        pass
+
     def step_done(self, k):
         self.done.append(k)
 

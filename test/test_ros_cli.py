@@ -140,3 +140,54 @@ def test_topic_echo_joining_a_lockstep_run_changes_nothing(cli_bin, tmp_path):
     ref = read_topics(tmp_path / 'clean')
     for name in PER_STEP:
         assert per_step(data[name]) == per_step(ref[name]), name
+
+
+def test_param_set_live_during_a_run(cli_bin, tmp_path):
+    """`ros2 param set` on a running lockstep graph: a live parameter is accepted and put
+    into effect at a step boundary (recorded with its step), a read-only or out-of-range
+    one is refused with the reason and changes nothing."""
+    import yaml
+    domain = next_domain_id()
+    env = cli_env(cli_bin, domain)
+    bag = tmp_path / 'live'
+    run = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '8',
+                            '--delay-ms', '20', '--out', str(bag)], env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           process_group=0)
+
+    def param(*args):
+        r = subprocess.run(['ros2', 'param', *args], env=env, capture_output=True, text=True,
+                           timeout=60)
+        return r.stdout + r.stderr
+
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and \
+                sum(f.stat().st_size for f in bag.glob('*.mcap')) < 2e5:
+            time.sleep(0.1)
+        assert 'Set parameter successful' in param('set', '/tdpa', 'pc_mode', 'optimal')
+        refused = param('set', '/tdpa', 'beta_max', '2.0')
+        assert 'Setting parameter failed' in refused and 'read-only' in refused, refused
+        refused = param('set', '/delay_channel', 'delay_ms', '-5.0')
+        assert 'Setting parameter failed' in refused and 'out of range' in refused, refused
+        assert 'Set parameter successful' in param('set', '/delay_channel', 'delay_ms', '10.0')
+        assert 'String value is: optimal' in param('get', '/tdpa', 'pc_mode')
+        out, err = run.communicate(timeout=240)
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGKILL)
+            run.communicate()
+    assert run.returncode == 0, err
+    data = read_topics(bag)
+    changes = [yaml.safe_load(m.data) for _, m, _ in data['/oossim/parameter_changes']]
+    by_node = {c['node']: c for c in changes}
+    assert set(by_node) == {'/tdpa', '/delay_channel'}, changes
+    assert by_node['/tdpa']['changes'] == {'pc_mode': {'old': 'standard', 'new': 'optimal'}}
+    assert by_node['/delay_channel']['changes']['delay_ms'] == {'old': 20.0, 'new': 10.0}
+    k = by_node['/delay_channel']['step']
+    rec = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m
+           for _, m, _ in data['/delay/record']}
+    assert rec[(k - 1) * 1_000_000].requested_delay == pytest.approx(0.020)
+    assert rec[k * 1_000_000].requested_delay == pytest.approx(0.019)   # one sample a step
+    assert rec[(k + 10) * 1_000_000].requested_delay == pytest.approx(0.010)
+    assert 0 < k < 8000

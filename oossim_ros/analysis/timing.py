@@ -7,7 +7,11 @@ nodes' ``/diagnostics`` counters.
 * realtime (robot_plant.timing == 'realtime'): deadline misses = the plant's
   ``held_commands`` plus the ``/clock`` periods longer than 1.5·T;
 * lockstep: retries/misses/steps from the plant's counters and steps per wall second
-  from the status ``robot_plant/timing``.
+  from the status ``robot_plant/timing``;
+* loop delay per step (``loop_delay``): the delay channel's output age at the step of the
+  command the plant applied (``delay/record`` command_delay) plus that command's own
+  transport lag beyond one step (``robot/record`` command_age − T), against the
+  requested delay: its distribution and the share within ±1 ms (lockstep: exact).
 Diagnostic values are strings; the last DiagnosticArray whose status[0].name is
 'robot_plant' holds the final counters. Pure (no ROS imports).
 """
@@ -19,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .. import topics as graph_topics
-from .energy import bag_name, control_period, join_arrays, present, resolve
+from .energy import bag_name, control_period, join_arrays, present, resolve, series
 
 LATE_FACTOR = 1.5
 SKIP_RATE_TOPICS = tuple(bag_name(t) for t in (graph_topics.DIAGNOSTICS,
@@ -64,6 +68,35 @@ def late_periods(log_ns: np.ndarray, period_s: float, factor: float = LATE_FACTO
     return int(np.count_nonzero(np.diff(t) > factor * period_s * 1e9))
 
 
+def loop_delay_figures(plant_stamps: np.ndarray, age_s: np.ndarray, delay_stamps: np.ndarray,
+                       requested_s: np.ndarray, output_age_s: np.ndarray,
+                       period_s: float) -> dict[str, float]:
+    """Achieved loop delay of every plant step whose command's step the delay record has:
+    output age at the command's step + (command age − T); vs the requested delay there."""
+    age_ns = np.round(np.asarray(age_s) * 1e9).astype(np.int64)
+    cmd = np.asarray(plant_stamps, np.int64) - age_ns
+    d_stamps = np.asarray(delay_stamps, np.int64)
+    order = np.argsort(d_stamps)
+    pos = np.searchsorted(d_stamps[order], cmd)
+    pos = np.clip(pos, 0, max(len(d_stamps) - 1, 0))
+    ok = (len(d_stamps) > 0) & (d_stamps[order][pos] == cmd) if len(d_stamps) else \
+        np.zeros(len(cmd), bool)
+    if not np.any(ok):
+        return {'samples': 0}
+    idx = order[pos[ok]]
+    achieved = np.asarray(output_age_s)[idx] + np.asarray(age_s)[ok] - period_s
+    requested = np.asarray(requested_s)[idx]
+    err = achieved - requested
+    return {'samples': int(ok.sum()), 'requested_p50_ms': float(np.median(requested) * 1e3),
+            'achieved_p1_ms': float(np.percentile(achieved, 1) * 1e3),
+            'achieved_p50_ms': float(np.median(achieved) * 1e3),
+            'achieved_p99_ms': float(np.percentile(achieved, 99) * 1e3),
+            'within_1ms_share': float(np.mean(np.abs(err) <= 1e-3 + 1e-9)),
+            'exact_share': float(np.mean(np.abs(err) <= 1e-9)),
+            'command_age_p50_ms': float(np.median(age_s) * 1e3),
+            'command_age_p99_ms': float(np.percentile(age_s, 99) * 1e3)}
+
+
 def plant_diagnostics(messages: list[Any]) -> dict[str, dict[str, Any]]:
     """{'robot_plant': counters, 'robot_plant/timing': figures} from the last
     DiagnosticArray whose first status is the plant's (values converted to numbers)."""
@@ -98,6 +131,10 @@ def analyze_timing(bag: Any, params: dict[str, dict[str, Any]]) -> tuple[dict[st
     else:
         notes.append(f'timing: loop latency skipped (needs {bag_name(raw)} and '
                      f'{bag_name(cmd)})')
+    if present(bag, graph_topics.PLANT_RECORD) and present(bag, graph_topics.DELAY_RECORD):
+        sp, age = series(bag, graph_topics.PLANT_RECORD, 'command_age')
+        sd, dv = series(bag, graph_topics.DELAY_RECORD, 'requested_delay', 'command_delay')
+        out['loop_delay'] = loop_delay_figures(sp, age[:, 0], sd, dv[:, 0], dv[:, 1], period)
     clock = resolve(bag, graph_topics.CLOCK)
     if present(bag, clock):
         out['steps_recorded'] = int(bag.count(clock))

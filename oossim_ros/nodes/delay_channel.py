@@ -59,6 +59,17 @@ class DelayChannelNode(StepNode):
             self._ages.append(int(round(age / self.p['control_period'])))
             self.lag = max(0, int(statistics.median_low(self._ages)) - 1)
 
+    def check_live(self, values, name):
+        path_model(values, '', 0)               # ValueError naming what is wrong
+
+    def apply_live(self, changes, step):
+        p, T = self.p, self.p['control_period']
+        samples = lambda ms: int(round(ms * 1e-3 / T))  # noqa: E731
+        self.command.retune(samples(p['delay_ms']), samples(p['variation_ms']),
+                            samples(p['jitter_ms']), p['loss_probability'],
+                            p['loss_burst_length'])
+        return {}
+
     def _step(self, stamp: int) -> int | None:
         return stamp // self.period_ns if self.realtime else None
 

@@ -45,6 +45,12 @@ class FtSensorNode(StepNode):
         self.get_logger().info('tare: ' + response.message)
         return response
 
+    def apply_live(self, changes, step):
+        p = self.p
+        self.model.noise_std = np.array([p['noise_force_std']] * 3 + [p['noise_torque_std']] * 3)
+        self.sensor.bias = np.asarray(p['bias'], float)
+        return {}
+
     def compute(self, stamp, values):
         R = rotation.to_matrix(rotation.normalize(values[topics.TCP_POSE.name]))
         twist, accel = values[topics.TCP_TWIST.name], values[topics.TCP_ACCEL.name]

@@ -190,6 +190,13 @@ class RobotPlantNode(OossimNode):
         for old in [j for j in self._sent if j < self.stepper.c]:
             del self._sent[old]
 
+    def before_advance(self, k: int) -> None:
+        self.take_pending(k)
+
+    def apply_live(self, changes, step):
+        self.plant.set_contact(self.p['contact_stiffness'], self.p['contact_damping'])
+        return {}
+
     def resend(self, k: int) -> None:
         for pub, msg in self._sent.get(k, ()):
             pub.publish(msg)

@@ -9,12 +9,13 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
@@ -59,7 +60,9 @@ def writer_qos(topic: topics.Topic) -> QoSProfile:
 
 
 def _descriptor(spec) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=f'{spec.description} ({spec.allowed()})', read_only=True)
+    live = ' (live: ros2 param set takes effect at the next step)' if spec.live else ''
+    d = ParameterDescriptor(description=f'{spec.description} ({spec.allowed()}){live}',
+                            read_only=not spec.live)
     if spec.type == DOUBLE and spec.min is not None and spec.max is not None:
         d.floating_point_range = [FloatingPointRange(from_value=float(spec.min),
                                                      to_value=float(spec.max))]
@@ -99,10 +102,70 @@ class OossimNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
                                                writer_qos(topics.DIAGNOSTICS))
         self._last_diag_ns: int | None = None
+        self._specs = {spec.name: spec for spec in NODE_PARAMETERS[name]}
+        self.pending_live: dict[str, Any] = {}   # accepted, applied at the next step
+        self._changes_pub = self.create_publisher(String, topics.PARAMETER_CHANGES.name,
+                                                  writer_qos(topics.PARAMETER_CHANGES))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.working = False     # set once the node computed its first step
         self.drains_until_quiet = False   # at the stop: take messages until none come
         self.create_subscription(String, topics.PARAMETERS.name, self._check_graph,
                                  LATCHED_QOS)
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """A live change (ros2 param set): validated like a start-up value, then applied
+        at the next step boundary; anything else is refused with the reason."""
+        accepted = {}
+        node = self.get_name()
+        for prm in params:
+            spec = self._specs.get(prm.name)
+            if spec is None:
+                return SetParametersResult(successful=False,
+                                           reason=f"unknown parameter '{node}.{prm.name}'")
+            if not spec.live:
+                live = [s.name for s in self._specs.values() if s.live]
+                return SetParametersResult(successful=False, reason=(
+                    f"'{node}.{prm.name}' is read-only during a run; live: "
+                    f"{', '.join(live) or 'none'}"))
+            value = prm.value
+            if spec.type == DOUBLE and isinstance(value, int) and not isinstance(value, bool):
+                value = float(value)
+            if spec.type == DOUBLE_ARRAY and value is not None:
+                value = [float(v) for v in value]
+            try:
+                value = spec.validate(value, node)
+                self.check_live({**self.p, **self.pending_live, **accepted,
+                                 prm.name: value}, prm.name)
+            except (ParameterError, ValueError) as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+            accepted[prm.name] = value
+        self.pending_live.update(accepted)
+        return SetParametersResult(successful=True)
+
+    def check_live(self, values: dict[str, Any], name: str) -> None:
+        """Raise ValueError if ``values`` (the parameters with the change) cannot be run."""
+
+    def apply_live(self, changes: dict[str, Any], step: int) -> dict[str, Any]:
+        """Put accepted changes into effect; returns notes for the change record."""
+        return {}
+
+    def take_pending(self, step: int) -> None:
+        """At a step boundary: apply the accepted live changes and record them."""
+        if not self.pending_live:
+            return
+        changes, self.pending_live = self.pending_live, {}
+        old = {k: self.p[k] for k in changes}
+        self.p.update(changes)
+        notes = self.apply_live(changes, step)
+        period_ns = int(round(self.p['control_period'] * 1e9))
+        record = {'node': self.get_fully_qualified_name(), 'step': step,
+                  'stamp_ns': step * period_ns,
+                  'changes': {k: {'old': old[k], 'new': v} for k, v in changes.items()},
+                  **notes}
+        self._changes_pub.publish(String(data=yaml.safe_dump(record, sort_keys=False)))
+        self.count('parameter_changes')
+        text = ', '.join(f'{k} {old[k]!r} -> {v!r}' for k, v in changes.items())
+        self.get_logger().info(f'step {step}: {text}')
 
     def _check_graph(self, msg: String) -> None:
         """Graph-wide parameters must be the same on every node: a node that finds another

@@ -64,6 +64,8 @@ class StepNode(OossimNode):
             self.counters['stale_inputs'] = sum(x.sync.stale for x in self._groups.values())
             for stamp, values in done:
                 if values:
+                    if self.pending_live:
+                        self.take_pending(stamp // period_ns)
                     if not self.working:
                         self.working = True
                         self.get_logger().info(f'first step (stamp {stamp * 1e-9:g} s)')

@@ -33,6 +33,10 @@ class TdpaNode(StepNode):
                        messages.pose_quaternion)
         self.add_input(topics.TCP_TWIST, TwistStamped, topics.FRAME_WORLD)
 
+    def apply_live(self, changes, step):
+        fade = int(round(self.p['switch_fade'] / self.p['control_period']))
+        return {'written_off_J': self.pc.set_mode(changes['pc_mode'], fade)}
+
     def compute(self, stamp, values):
         R = rotation.to_matrix(rotation.normalize(values[topics.TCP_POSE.name]))
         measured = sensor_to_com(values[topics.TCP_TWIST.name], R @ self.com)
