@@ -11,6 +11,14 @@ PER_STEP = ['/' + t.name.lstrip('/') for t in topics.PER_STEP]
 STEPS = 800   # 0.8 s at 1 kHz: approach, contact (~0.22 s), bounce
 
 
+def diagnostics(data):
+    """Every node's counters by node and stamp (status[0]; the order of arrival and the
+    plant's wall-clock status[1] left out)."""
+    return sorted((m.status[0].name, stamp_ns(m), [(kv.key, kv.value) for kv in
+                                                    m.status[0].values])
+                  for _, m, _ in data['/diagnostics'])
+
+
 @pytest.fixture(scope='module')
 def contact_run(tmp_path_factory):
     """One short lockstep contact run shared by the checks below."""
@@ -99,10 +107,6 @@ def test_lockstep_runs_are_deterministic(run_sim, contact_run):
         assert per_step(a[name]) == per_step(b[name]), name
     # diagnostics of several nodes interleave by arrival: compare them per node and stamp;
     # the plant's wall-clock status (status[1], '/timing') is the only part that may differ
-    def diagnostics(data):
-        return sorted((m.status[0].name, stamp_ns(m), [(kv.key, kv.value) for kv in
-                                                        m.status[0].values])
-                      for _, m, _ in data['/diagnostics'])
     assert diagnostics(a) == diagnostics(b)
     other = run_sim('--duration', '0.05', '--seed', '4', name='other_seed')
     c = read_topics(other.bag)
@@ -126,6 +130,60 @@ def test_re_sent_steps_are_recorded_once_and_change_nothing(run_sim, contact_run
     for name in PER_STEP:
         assert len(b[name]) == STEPS + 1, (name, len(b[name]))
         assert [raw for _, _, raw in b[name]] == per_step(a[name]), name
+
+
+def test_pipelined_and_sequential_lockstep_give_identical_data(run_sim, contact_run):
+    """The default run computes with pipeline depth 3 (the arm's latency); depth 0 is the
+    sequential order: every topic's data and every node's diagnostics are the same."""
+    seq = run_sim('--duration', str(STEPS / 1000), '--seed', '3',
+                  '--set', 'robot_plant.pipeline_depth=0', name='sequential')
+    assert seq.returncode == 0, seq.stderr
+    a, b = read_topics(contact_run.bag), read_topics(seq.bag)
+    for name in PER_STEP:
+        assert per_step(a[name]) == per_step(b[name]), name
+    assert diagnostics(a) == diagnostics(b)
+    depth = {m.status[0].name: {kv.key: kv.value for kv in m.status[1].values}
+             for _, m, _ in a['/diagnostics']
+             if m.status[0].name == 'robot_plant' and len(m.status) > 1}
+    assert depth['robot_plant']['pipeline_depth'] == '3'
+
+
+def test_node_parameters_by_hand(tmp_path):
+    """A node started by hand: an int for a double is taken, a '/**' section may hold
+    other nodes' parameters, a bad value in its own section exits 2 naming it."""
+    import os
+    import shutil
+    import signal
+    import subprocess
+    import time
+    import yaml
+    from conftest import next_domain_id
+    exe = shutil.which('tdpa')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()))
+    good = tmp_path / 'good.yaml'
+    good.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'seed': 4, 'bag_dir': 'x',
+                                                                'control_period': 0.001}},
+                                    'tdpa': {'ros__parameters': {'pc_mode': 'optimal'}}}))
+    p = subprocess.Popen([exe, '--ros-args', '--params-file', str(good), '-p', 'beta_max:=2'],
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    time.sleep(6)
+    p.send_signal(signal.SIGINT)
+    out, _ = p.communicate(timeout=30)
+    assert p.returncode == 0, out
+    assert 'ready; waiting for delay/twist' in out
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(yaml.safe_dump({'tdpa': {'ros__parameters': {'beta_max': -1.0}}}))
+    r = subprocess.run([exe, '--ros-args', '--params-file', str(bad)], env=env,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "'tdpa.beta_max' = -1.0 is out of range" in r.stderr
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text(yaml.safe_dump({'tdpa': {'ros__parameters': {'beta_maxx': 1.0}}}))
+    r = subprocess.run([exe, '--ros-args', '--params-file', str(typo)], env=env,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "unknown parameter 'tdpa.beta_maxx'" in r.stderr
+    r = subprocess.run([exe, '--ros-args', '-p', 'beta_max:=abc'], env=env,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "'tdpa.beta_max' = 'abc' is not a number" in r.stderr
 
 
 def test_free_float_push_momentum_equals_impulse(run_sim):

@@ -37,6 +37,14 @@ def cli_env(cli_bin, domain: int) -> dict[str, str]:
     return env
 
 
+def wait_stepping(bag: Path, timeout: float = 120) -> None:
+    """Until the recorder has written a few hundred steps (the bag grows per flush)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and \
+            sum(f.stat().st_size for f in bag.glob('*.mcap')) < 2e5:
+        time.sleep(0.1)
+
+
 def assert_complete(bag: Path, steps: int) -> dict:
     data = read_topics(bag)
     for name in PER_STEP:
@@ -107,10 +115,7 @@ def test_topic_echo_joining_a_lockstep_run_changes_nothing(cli_bin, tmp_path):
                             '--seed', '5', '--out', str(bag)], env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True, process_group=0)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and \
-                sum(f.stat().st_size for f in bag.glob('*.mcap')) < 2e5:
-            time.sleep(0.1)                       # the loop is stepping
+        wait_stepping(bag)
         echoes = []
         for topic, msg_type in (('/tdpa/twist', 'geometry_msgs/msg/TwistStamped'),
                                 ('/robot/tcp_pose', 'geometry_msgs/msg/PoseStamped'),
@@ -161,10 +166,7 @@ def test_param_set_live_during_a_run(cli_bin, tmp_path):
         return r.stdout + r.stderr
 
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and \
-                sum(f.stat().st_size for f in bag.glob('*.mcap')) < 2e5:
-            time.sleep(0.1)
+        wait_stepping(bag)
         assert 'Set parameter successful' in param('set', '/tdpa', 'pc_mode', 'optimal')
         refused = param('set', '/tdpa', 'beta_max', '2.0')
         assert 'Setting parameter failed' in refused and 'read-only' in refused, refused
