@@ -90,6 +90,8 @@ class PlantStepper:
         self.held = np.zeros(6) if initial_command is None else np.asarray(initial_command, float)
         self._held_stamp: int | None = None       # step of the last live command applied
         self.push = np.zeros(6)                   # external wrench of the last period
+        self.pose: tuple[np.ndarray, np.ndarray] | None = None   # of the current state
+        self.contact = np.zeros(6)                # contact wrench of the current state
         self._snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._future: dict[int, np.ndarray] = {}  # lockstep: commands past a missing one
         self._newest: tuple[int, np.ndarray] | None = None   # realtime: newest command
@@ -207,10 +209,13 @@ class PlantStepper:
         self.counters[key] = self.counters.get(key, 0) + n
 
     def _snapshot(self) -> None:
-        """What applying the command of the current state needs of it later."""
-        _, quat = self.plant.tcp_pose()
+        """What applying the command of the current state needs of it later (and what the
+        node publishes of it: computed once)."""
+        pos, quat = self.plant.tcp_pose()
         lever = rotation.to_matrix(quat) @ self.plant.payload.com
-        self._snapshots[self.k] = (lever, self.plant.contact_wrench_world())
+        self.pose = (pos, quat)
+        self.contact = self.plant.contact_wrench_world()
+        self._snapshots[self.k] = (lever, self.contact)
 
     def _publish(self, now: float) -> None:
         self._sent_at.setdefault(self.k, now)

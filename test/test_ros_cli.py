@@ -161,8 +161,8 @@ def test_param_set_live_during_a_run(cli_bin, tmp_path):
                            process_group=0)
 
     def param(*args):
-        r = subprocess.run(['ros2', 'param', *args], env=env, capture_output=True, text=True,
-                           timeout=60)
+        r = subprocess.run(['ros2', 'param', *args[:1], '--no-daemon', *args[1:]], env=env,
+                           capture_output=True, text=True, timeout=60)
         return r.stdout + r.stderr
 
     try:

@@ -168,8 +168,8 @@ class RobotPlantNode(OossimNode):
     # --- StepperSink ------------------------------------------------------------------
     def publish_state(self, k: int) -> None:
         ns = k * self.period_ns
-        pl = self.plant
-        pos, quat = pl.tcp_pose()
+        pl, st = self.plant, self.stepper
+        pos, quat = st.pose                    # of state k, as the stepper took it
         world = topics.FRAME_WORLD
         # the loop's inputs first (ft_sensor and tdpa wait for them), then the records
         out = [(self.pubs[topics.TCP_POSE.name], messages.pose_msg(pos, quat, ns, world)),
@@ -180,7 +180,7 @@ class RobotPlantNode(OossimNode):
                 messages.wrench_msg(pl.flange_wrench(), ns, topics.FRAME_SENSOR)),
                (self.pubs[topics.PLANT_RECORD.name], cdr.encode_stamped(ns, world, [
                    # ground truth: contacts + push; joints; the command's age
-                   *(pl.contact_wrench_world() + self.stepper.push).tolist(),
+                   *(st.contact + st.push).tolist(),
                    *pl.joint_positions().tolist(), *pl.joint_velocities().tolist(),
                    (k - self.stepper.command_step(k)) * self.p['control_period']])),
                (self.pubs[topics.CLOCK.name], cdr.encode_clock(ns))]
