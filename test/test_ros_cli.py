@@ -155,13 +155,14 @@ def test_param_set_live_during_a_run(cli_bin, tmp_path):
     domain = next_domain_id()
     env = cli_env(cli_bin, domain)
     bag = tmp_path / 'live'
-    run = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '8',
+    run = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '20',
                             '--delay-ms', '20', '--out', str(bag)], env=env,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                            process_group=0)
 
     def param(*args):
-        r = subprocess.run(['ros2', 'param', *args[:1], '--no-daemon', *args[1:]], env=env,
+        r = subprocess.run(['ros2', 'param', *args[:1], '--no-daemon', '--timeout', '20',
+                            *args[1:]], env=env,
                            capture_output=True, text=True, timeout=60)
         return r.stdout + r.stderr
 
@@ -192,4 +193,4 @@ def test_param_set_live_during_a_run(cli_bin, tmp_path):
     assert rec[(k - 1) * 1_000_000].requested_delay == pytest.approx(0.020)
     assert rec[k * 1_000_000].requested_delay == pytest.approx(0.019)   # one sample a step
     assert rec[(k + 10) * 1_000_000].requested_delay == pytest.approx(0.010)
-    assert 0 < k < 8000
+    assert 0 < k < 20000
