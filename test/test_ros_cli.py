@@ -37,6 +37,14 @@ def cli_env(cli_bin, domain: int) -> dict[str, str]:
     return env
 
 
+def kill_groups(*procs: subprocess.Popen) -> None:
+    """Whatever of ``procs`` (each a process group's leader) still runs: SIGKILL its group."""
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.communicate()
+
+
 def wait_stepping(bag: Path, timeout: float = 120) -> None:
     """Until the recorder has written a few hundred steps (the bag grows per flush)."""
     deadline = time.monotonic() + timeout
@@ -92,10 +100,7 @@ def test_six_nodes_started_by_hand_with_ros2_run(cli_bin, tmp_path):
             assert procs[name].returncode == 0, (name, out)
         assert time.monotonic() - t0 < 10
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.communicate()
+        kill_groups(*procs.values())
     assert processes_in_domain(domain) == []
     hand = assert_complete(bag, 1000)
     ref = run_graph(['--out', tmp_path / 'ref'], dict(os.environ,
@@ -114,9 +119,9 @@ def test_topic_echo_joining_a_lockstep_run_changes_nothing(cli_bin, tmp_path):
     run = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '6',
                             '--seed', '5', '--out', str(bag)], env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True, process_group=0)
+    echoes = []
     try:
         wait_stepping(bag)
-        echoes = []
         for topic, msg_type in (('/tdpa/twist', 'geometry_msgs/msg/TwistStamped'),
                                 ('/robot/tcp_pose', 'geometry_msgs/msg/PoseStamped'),
                                 ('/satellite/pose', 'geometry_msgs/msg/PoseStamped')):
@@ -131,9 +136,7 @@ def test_topic_echo_joining_a_lockstep_run_changes_nothing(cli_bin, tmp_path):
         outs = [e.communicate(timeout=30)[0] for e in echoes]
         out, err = run.communicate(timeout=240)
     finally:
-        if run.poll() is None:
-            os.killpg(run.pid, signal.SIGKILL)
-            run.communicate()
+        kill_groups(run, *echoes)
     assert run.returncode == 0, err
     assert all('stamp:' in o for o in outs), [o[-300:] for o in outs]
     data = assert_complete(bag, 6000)
@@ -177,9 +180,7 @@ def test_param_set_live_during_a_run(cli_bin, tmp_path):
         assert 'String value is: optimal' in param('get', '/tdpa', 'pc_mode')
         out, err = run.communicate(timeout=240)
     finally:
-        if run.poll() is None:
-            os.killpg(run.pid, signal.SIGKILL)
-            run.communicate()
+        kill_groups(run)
     assert run.returncode == 0, err
     data = read_topics(bag)
     changes = [yaml.safe_load(m.data) for _, m, _ in data['/oossim/parameter_changes']]
