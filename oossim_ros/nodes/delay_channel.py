@@ -40,7 +40,6 @@ class DelayChannelNode(StepNode):
             self.add_input(topics.FT_WRENCH, WrenchStamped, topics.FRAME_WORLD,
                            group='measurement',
                            compute=self.compute_measurement)
-        self.period_ns = int(round(p['control_period'] * 1e9))
         self.realtime = p['timing'] == 'realtime'
         self._ages: deque[int] = deque(maxlen=LAG_WINDOW)
         self.lag = 0                       # samples of transport lag taken off µ

@@ -55,7 +55,6 @@ class RobotPlantNode(OossimNode):
         if depth > L:
             raise ValueError(f"parameter 'robot_plant.pipeline_depth' = {depth} is larger than "
                              f"the plant's latency ({L} periods); allowed: -1 (= {L}) .. {L}")
-        self.period_ns = int(round(p['control_period'] * 1e9))
         total = int(round(p['duration'] / p['control_period'])) or None
         self.stepper = PlantStepper(
             self.plant, PushSchedule(p['push_schedule'], p['push_profile']),

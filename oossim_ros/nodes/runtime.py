@@ -71,6 +71,18 @@ def _descriptor(spec) -> ParameterDescriptor:
     return d
 
 
+def _as_given(spec, value):
+    """A value from the command line, a file or ros2 param set, with ints taken as doubles
+    where the parameter is a double (``-p duration:=30``); the spec validates the rest."""
+    def num(v):
+        return float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+    if spec.type == DOUBLE:
+        return num(value)
+    if spec.type == DOUBLE_ARRAY and isinstance(value, (list, tuple)):
+        return [num(v) for v in value]
+    return value
+
+
 class OossimNode(Node):
     """Base node: declares and validates its table in parameters.NODE_PARAMETERS.
 
@@ -95,6 +107,7 @@ class OossimNode(Node):
         self.finished = False                # set to leave the spin loop (then exit_code)
         self.exit_code = 0
         self.p = self._declare(name)
+        self.period_ns = int(round(self.p['control_period'] * 1e9))   # T, ns
         self._param_pub = self.create_publisher(String, topics.PARAMETERS.name, LATCHED_QOS)
         self._param_pub.publish(String(data=yaml.safe_dump(
             {'node': self.get_fully_qualified_name(), 'package_version': __version__,
@@ -127,13 +140,8 @@ class OossimNode(Node):
                 return SetParametersResult(successful=False, reason=(
                     f"'{node}.{prm.name}' is read-only during a run; live: "
                     f"{', '.join(live) or 'none'}"))
-            value = prm.value
-            if spec.type == DOUBLE and isinstance(value, int) and not isinstance(value, bool):
-                value = float(value)
-            if spec.type == DOUBLE_ARRAY and value is not None:
-                value = [float(v) for v in value]
             try:
-                value = spec.validate(value, node)
+                value = spec.validate(_as_given(spec, prm.value), node)
                 self.check_live({**self.p, **self.pending_live, **accepted,
                                  prm.name: value}, prm.name)
             except (ParameterError, ValueError) as exc:
@@ -157,9 +165,8 @@ class OossimNode(Node):
         old = {k: self.p[k] for k in changes}
         self.p.update(changes)
         notes = self.apply_live(changes, step)
-        period_ns = int(round(self.p['control_period'] * 1e9))
         record = {'node': self.get_fully_qualified_name(), 'step': step,
-                  'stamp_ns': step * period_ns,
+                  'stamp_ns': step * self.period_ns,
                   'changes': {k: {'old': old[k], 'new': v} for k, v in changes.items()},
                   **notes}
         self._changes_pub.publish(String(data=yaml.safe_dump(record, sort_keys=False)))
@@ -208,12 +215,7 @@ class OossimNode(Node):
         values = {}
         for spec in NODE_PARAMETERS[name]:
             given = overrides[spec.name].value if spec.name in overrides else spec.default
-            if spec.type == DOUBLE and isinstance(given, int) and not isinstance(given, bool):
-                given = float(given)
-            if spec.type == DOUBLE_ARRAY and isinstance(given, (list, tuple)):
-                given = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v
-                         for v in given]
-            values[spec.name] = spec.validate(given, name)
+            values[spec.name] = spec.validate(_as_given(spec, given), name)
         if 'input_depth' in values:
             values['input_depth'] = resolved_input_depth(values)
         for spec in NODE_PARAMETERS[name]:

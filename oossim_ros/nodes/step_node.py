@@ -40,7 +40,7 @@ class StepNode(OossimNode):
         fields to the value ``compute`` gets (default: the fields as they are)."""
         g = self._groups.setdefault(group, _Group(compute or self.compute))
         slot = topic.name
-        period_ns = int(round(self.p['control_period'] * 1e9))
+        period_ns = self.period_ns
         g.slots.append(slot)
         g.sync = StampSync(tuple(g.slots))
 
