@@ -14,7 +14,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
     ],
-    package_data={PACKAGE: ['nodes/fastdds_profile.xml']},
+    package_data={PACKAGE: ['ros/middleware/fastdds_profile.xml']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='oossim_ros developers',
@@ -22,8 +22,8 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [f'{n} = {PACKAGE}.nodes.{n}:main' for n in NODES] + [
-            f'composed = {PACKAGE}.nodes.composed:main',
+        'console_scripts': [f'{n} = {PACKAGE}.ros.{n}:main' for n in NODES] + [
+            f'composed = {PACKAGE}.ros.composed:main',
             f'analyze = {PACKAGE}.tools.analyze:main',
             f'oossim-analyze = {PACKAGE}.tools.analyze:main'],
     },

@@ -136,7 +136,7 @@ finish() {  # collect exit codes and logs, print the summary and the bag directo
     [ -f "$work/logs/$n.log" ] && grep -h -E "error|Traceback" "$work/logs/$n.log" >&2 || true
   done
   rm -rf "$work"
-  python -m oossim_ros.tools.shm_clean --since "$run_epoch" >&2 || true
+  python -m oossim_ros.ros.middleware.shm_clean --since "$run_epoch" >&2 || true
   echo "$out"
   exit "$code"
 }

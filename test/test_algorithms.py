@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from oossim_ros import rotation
-from oossim_ros.delay_line import DelayLine, delay_samples
-from oossim_ros.ft_compensation import FtCompensation
-from oossim_ros.passivity import PassivityController
-from oossim_ros.rigid_body import RigidBody
-from oossim_ros.stamp_sync import StampSync
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.delay.delay_line import DelayLine, delay_samples
+from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
+from oossim_ros.blocks.passivity.controller import PassivityController
+from oossim_ros.blocks.satellite.rigid_body import RigidBody
+from oossim_ros.wire.stamp_sync import StampSync
 
 T = 1e-3
 
@@ -267,7 +267,7 @@ def test_stamp_sync_matches_exact_stamps_and_flags_repeats():
 
 
 def test_stamp_sync_forgets_repeats_of_steps_long_gone():
-    from oossim_ros.stamp_sync import REMEMBERED
+    from oossim_ros.wire.stamp_sync import REMEMBERED
     s = StampSync(('a',))
     for k in range(REMEMBERED + 5):
         assert s.add('a', k, k) == [(k, {'a': k})]
@@ -299,7 +299,7 @@ def test_quaternion_from_matrix_round_trip():
 @pytest.mark.parametrize('profile', ['constant', 'half_sine'])
 @pytest.mark.parametrize('period', [1e-3, 4e-3, 1e-2])
 def test_push_schedule_delivers_the_exact_impulse(profile, period):
-    from oossim_ros.push_schedule import PushSchedule
+    from oossim_ros.blocks.robot.pushes import PushSchedule
     s = PushSchedule([0.0123, 0.017, 0.0, 30.0, 0, 0, 0, -2.0], profile)
     total = sum(s.mean_over(k * period, period) * period for k in range(int(0.1 / period)))
     expected = np.array([0, 30.0, 0, 0, 0, -2.0]) * 0.017 * (1 if profile == 'constant'
@@ -309,7 +309,7 @@ def test_push_schedule_delivers_the_exact_impulse(profile, period):
 
 
 def test_push_schedule_rejects_bad_shapes():
-    from oossim_ros.push_schedule import PushSchedule
+    from oossim_ros.blocks.robot.pushes import PushSchedule
     with pytest.raises(ValueError, match='groups of 8'):
         PushSchedule([0.0] * 7)
     with pytest.raises(ValueError, match='push_profile'):
@@ -330,14 +330,14 @@ LIMITS = dict(max_speed=0.5, max_angular_speed=1.0, max_acceleration=5.0,
     ([0.3, 0, 0, 0, 0.5, 0], [0.3, 0, 0, 0, 0.5, 0], 900.0, None),
 ])
 def test_safety_limits_name_the_cause(cmd, prev, force, cause):
-    from oossim_ros.safety import SafetyLimits
+    from oossim_ros.blocks.robot.safety import SafetyLimits
     got = SafetyLimits(**LIMITS).violation(np.array(cmd), np.array(prev), 1e-3,
                                            np.array([0, force, 0, 0, 0, 0]))
     assert (got is None) if cause is None else (cause in got), got
 
 
 def test_protective_stop_ramps_to_rest_with_bounded_deceleration():
-    from oossim_ros.safety import SafetyLimits
+    from oossim_ros.blocks.robot.safety import SafetyLimits
     lim = SafetyLimits(**LIMITS)
     v = np.array([0.03, -0.04, 0, 0, 0, 0.2])
     history = [v]

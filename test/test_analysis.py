@@ -149,7 +149,7 @@ def test_analysis_modules_import_no_ros():
 
 def test_analysis_modules_name_every_topic_from_topics_py():
     """No graph topic is spelled out in the analysis code: topics.py names them."""
-    from oossim_ros import topics
+    from oossim_ros.wire import topics
     names = {t.name.lstrip('/') for t in topics.ALL}
     for name in ('energy', 'contacts', 'fidelity', 'timing', 'report', 'plots', 'sdr'):
         text = (ROOT / 'oossim_ros' / 'analysis' / f'{name}.py').read_text()
@@ -162,8 +162,8 @@ def test_record_fields_feed_the_energy_contact_and_plot_series(tmp_path):
     """Synthetic records, each field distinct: every figure reads the field it names."""
     from oossim_interfaces.msg import PlantRecord, SatelliteRecord, TdpaRecord
     from rclpy.serialization import serialize_message
-    from oossim_ros import topics
-    from oossim_ros.bag_writer import BagWriter
+    from oossim_ros.wire import topics
+    from oossim_ros.wire.bag_writer import BagWriter
     t0, n = 1_700_000_000_000_000_000, 6
     beta = np.arange(6) * 0.1 + 0.05
     with BagWriter(tmp_path / 'b') as w:

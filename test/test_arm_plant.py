@@ -10,11 +10,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from oossim_ros import rotation
-from oossim_ros.arm_description import ArmDescription
-from oossim_ros.arm_plant import ArmPlant
-from oossim_ros.dc_motor import DCMotorBank, LatencyFifo, MotorParams, kr120_motor_params
-from oossim_ros.plant import Payload
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.arm.description import ArmDescription
+from oossim_ros.blocks.robot.arm.plant import ArmPlant
+from oossim_ros.blocks.robot.arm.dc_motor import DCMotorBank, LatencyFifo, MotorParams, kr120_motor_params
+from oossim_ros.blocks.robot.plant import Payload
 from oossim_ros.tools import compare_backends as cb
 
 G = np.array([0.0, 0.0, -9.81])

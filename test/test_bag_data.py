@@ -25,9 +25,9 @@ from std_msgs.msg import String
 
 from bag_io import read_topics, stamp_ns
 from conftest import ROOT, next_domain_id, run_graph
-from oossim_ros import topics
+from oossim_ros.wire import topics
 from oossim_ros.analysis.bag_data import FIXED_LAYOUT, BagError, read_bag
-from oossim_ros.bag_writer import BagWriter
+from oossim_ros.wire.bag_writer import BagWriter
 
 T0 = 1_700_000_000_000_000_000
 NS = 1_000_000_000
@@ -351,7 +351,7 @@ def test_sigkilled_writer_flushed_messages_are_read(tmp_path):
         import os, signal, time
         from rclpy.serialization import serialize_message
         from geometry_msgs.msg import WrenchStamped
-        from oossim_ros.bag_writer import BagWriter
+        from oossim_ros.wire.bag_writer import BagWriter
         w = BagWriter({str(bag_dir)!r}, flush_interval_s=0.02)
         cid = w.add_topic('/w', 'geometry_msgs/msg/WrenchStamped')
         w.add_metadata('oossim', {{'scenario': 'killed'}})
@@ -594,7 +594,7 @@ def test_mixed_frame_id_lengths_fall_back_with_a_note(tmp_path):
 # ---------------------------------------------------------------------------------------------
 def test_benchmark_bag_is_real_cdr_and_reads_back(tmp_path):
     """The synthetic benchmark bag: rclpy deserializes every message to what was meant."""
-    from oossim_ros import topics
+    from oossim_ros.wire import topics
     from oossim_ros.tools.bench_decode import same_but_padding, synthesize
     gen = synthesize(tmp_path / 'bench', minutes=0.01, rate=1000, seed=4, flush_steps=100,
                      collect=True)

@@ -1,4 +1,4 @@
-"""Tests for oossim_ros.bag_writer: rosbag2-compatible MCAP bags, read back by three readers."""
+"""Tests for oossim_ros.wire.bag_writer: rosbag2-compatible MCAP bags, read back by three readers."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from oossim_ros.bag_writer import BagWriter, default_qos, message_definition
+from oossim_ros.wire.bag_writer import BagWriter, default_qos, message_definition
 
 T0 = 1_700_000_000_000_000_000
 
@@ -291,7 +291,7 @@ def test_sigkill_leaves_readable_prefix(tmp_path: Path):
         import os, signal, sys, time
         from rclpy.serialization import serialize_message
         from std_msgs.msg import String
-        from oossim_ros.bag_writer import BagWriter
+        from oossim_ros.wire.bag_writer import BagWriter
         w = BagWriter({str(bag_dir)!r}, flush_interval_s=0.05)
         cid = w.add_topic('/chatter', 'std_msgs/msg/String')
         n = 0
@@ -737,7 +737,7 @@ def test_sigkill_at_an_arbitrary_moment_leaves_a_readable_prefix(tmp_path):
         import threading, time
         from rclpy.serialization import serialize_message
         from std_msgs.msg import String
-        from oossim_ros.bag_writer import BagWriter
+        from oossim_ros.wire.bag_writer import BagWriter
         w = BagWriter({str(bag_dir)!r}, chunk_size=3000, flush_interval_s=0.005)
         ids = [w.add_topic(f'/t{{i}}', 'std_msgs/msg/String') for i in range(6)]
         def timer():
@@ -808,7 +808,7 @@ def test_sigkill_at_an_arbitrary_moment_leaves_a_readable_prefix(tmp_path):
 def test_close_from_a_handler_that_interrupted_flush_runs_after_it(tmp_path, monkeypatch):
     """close() called while flush() is in the middle of its fsync (as a signal handler
     would) waits until the flush is done."""
-    import oossim_ros.bag_writer as bag_writer
+    import oossim_ros.wire.bag_writer as bag_writer
     w = BagWriter(tmp_path / 'h', flush_interval_s=1e9)
     cid = w.add_topic('/a', 'std_msgs/msg/String')
     for i in range(5):

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from oossim_ros.carrier_plant import CarrierPlant
+from oossim_ros.blocks.robot.carrier import CarrierPlant
 
 G = np.array([0.0, 0.0, -9.81])
 
@@ -231,8 +231,8 @@ def test_step_rate():
 def test_push_measured_exactly_after_inertial_compensation():
     """A 20 N push at the COM while the servo accelerates the mock-up: the flange wrench
     compensated with the plant's instantaneous sensor-frame motion gives back 20 N."""
-    from oossim_ros import rotation
-    from oossim_ros.ft_compensation import FtCompensation
+    from oossim_ros.blocks import rotation
+    from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
     plant = CarrierPlant(contact_enabled=False)
     comp = FtCompensation(100.0, [0, 0, -0.3], np.eye(3) * 6.0, [0, 0, -9.81])
     cmd = np.zeros(6)

@@ -12,7 +12,7 @@ from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from oossim_ros import cdr
+from oossim_ros.wire import cdr
 
 ROSBAGS = get_typestore(Stores.ROS2_JAZZY)
 
@@ -116,7 +116,7 @@ def test_records_match_rclpy(type_name):
     """The records are a header and float64s: encode_stamped writes them as rclpy does, in
     the order topics.LAYOUTS names their fields."""
     import oossim_interfaces.msg as records
-    from oossim_ros import topics
+    from oossim_ros.wire import topics
     names = topics.LAYOUTS[f'oossim_interfaces/msg/{type_name}']
     values = [0.5 * (i + 1) * (-1) ** i for i in range(len(names))]
     m = getattr(records, type_name)()

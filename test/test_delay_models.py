@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from oossim_ros.delay_line import DelayLine, DelayModel, delay_model_from_params
+from oossim_ros.blocks.delay.delay_line import DelayLine, DelayModel, delay_model_from_params
 
 
 def run(model: DelayModel, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -170,7 +170,7 @@ def test_step_time():
 def test_missing_steps_and_a_shortened_delay():
     """realtime: inputs may skip steps (a node takes the newest); what arrived meanwhile is
     still output in order, and ``shorten`` takes samples off µ, never below 0."""
-    from oossim_ros.delay_line import DelayModel
+    from oossim_ros.blocks.delay.delay_line import DelayModel
     m = DelayModel(5)
     outs = [m.push(np.array([float(k)]), step=k)[0] for k in (0, 1, 2, 4, 7, 8, 9, 10)]
     assert outs == [0.0, 0.0, 0.0, 0.0, 2.0, 2.0, 4.0, 4.0]
@@ -186,7 +186,7 @@ def test_missing_steps_and_a_shortened_delay():
 def test_delay_change_slews_one_sample_per_step(start, new):
     """A live delay change: the output never goes back, never repeats a sample more than
     once in a row and never leaves out more than one input per step; then the new delay."""
-    from oossim_ros.delay_line import DelayModel
+    from oossim_ros.blocks.delay.delay_line import DelayModel
     m = DelayModel(start)
     idx = []
     for k in range(80):
@@ -200,7 +200,7 @@ def test_delay_change_slews_one_sample_per_step(start, new):
 
 
 def test_delay_retune_refuses_an_invalid_setting_and_keeps_the_old():
-    from oossim_ros.delay_line import DelayModel
+    from oossim_ros.blocks.delay.delay_line import DelayModel
     m = DelayModel(5, variation=2, variation_kind='sine')
     with pytest.raises(ValueError, match='variation'):
         m.retune(1, 2, 0, 0.0, 0.0)

@@ -6,7 +6,7 @@ import time
 
 SCRIPT = '''
 import ctypes, sys
-from oossim_ros.nodes.exit_timer import arm_exit
+from oossim_ros.ros.middleware.exit_timer import arm_exit
 assert arm_exit(0.3, int(sys.argv[1]))
 ctypes.PyDLL(None).sleep(20)    # a C call that keeps the GIL: no Python thread can run
 sys.exit(99)

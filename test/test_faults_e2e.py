@@ -102,7 +102,7 @@ def test_bad_messages_are_rejected_counted_and_never_integrated(tmp_path, run_si
     import rclpy
     from geometry_msgs.msg import WrenchStamped
     from rosgraph_msgs.msg import Clock
-    from oossim_ros.nodes.runtime import LOOP_QOS
+    from oossim_ros.ros.runtime import LOOP_QOS
     domain = next_domain_id()
     bag = tmp_path / 'dirty'
     proc = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '1.5',

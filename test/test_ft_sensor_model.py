@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from oossim_ros.ft_compensation import FtCompensation
-from oossim_ros.ft_sensor_model import FtSensorModel
+from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
+from oossim_ros.blocks.ft_sensor.sensor_model import FtSensorModel
 
 
 def run(model: FtSensorModel, inputs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import yaml
 
-from oossim_ros import topics
+from oossim_ros.wire import topics
 from bag_io import mcap_metadata, per_step, read_topics, stamp_ns
 
 PER_STEP = ['/' + t.name.lstrip('/') for t in topics.PER_STEP]
@@ -302,7 +302,7 @@ def test_sigint_stops_everything_and_leaves_a_readable_bag(tmp_path):
     from pathlib import Path
     left = [f.name for f in Path('/dev/shm').glob('*fastrtps*') if f.stat().st_mtime >= started
             and f.name.startswith(('fastrtps_', 'sem.fastrtps_'))]
-    from oossim_ros.tools.shm_clean import in_use
+    from oossim_ros.ros.middleware.shm_clean import in_use
     assert [f for f in left if f'/dev/shm/{f}' not in in_use()] == [], left
     data = read_topics(bag)
     n = len(data['/clock'])

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from oossim_ros.ideal_loop import contact_run, tumbler_run
-from oossim_ros.rigid_body import RigidBody
+from oossim_ros.blocks.satellite.ideal_loop import contact_run, tumbler_run
+from oossim_ros.blocks.satellite.rigid_body import RigidBody
 
 INTEGRATORS = ('euler', 'passive', 'reference')
 INERTIA = np.array([[6.0, 0.5, 0.0], [0.5, 8.0, 0.2], [0.0, 0.2, 10.0]])

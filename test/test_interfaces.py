@@ -23,7 +23,7 @@ from rosbags.highlevel import AnyReader
 import oossim_interfaces.msg as iface
 from conftest import next_domain_id
 from oossim_interfaces.msg import PlantRecord, TdpaRecord
-from oossim_ros.bag_writer import BagWriter, message_definition, type_hash
+from oossim_ros.wire.bag_writer import BagWriter, message_definition, type_hash
 from test_bag_writer import plain
 
 VENV = Path(sys.prefix)
@@ -147,7 +147,7 @@ def sent_plant() -> PlantRecord:
 def wire():
     """{'tdpa', 'plant'}: raw CDR that a subscription in one process received from an
     rclpy publisher in another (Fast DDS, own domain, localhost), and the publisher's count."""
-    from oossim_ros.tools import shm_clean
+    from oossim_ros.ros.middleware import shm_clean
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id()),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     since = time.time() - 1

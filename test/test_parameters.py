@@ -5,8 +5,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from oossim_ros.parameters import NODE_PARAMETERS, ParameterError, validate_node
-from oossim_ros.run_config import compose, load_scenario, parse_set, to_ros_parameters
+from oossim_ros.config.schema import NODE_PARAMETERS, ParameterError, validate_node
+from oossim_ros.config.run_config import compose, load_scenario, parse_set, to_ros_parameters
 from oossim_ros.tools import prepare_run
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
@@ -88,7 +88,7 @@ def test_prepare_run_checks_push_schedule_shape(tmp_path, capsys):
 def test_input_depth_follows_the_timing_mode(tmp_path, args, depth):
     """input_depth 0 resolves (in each node, from its own timing) to 100 (lockstep: every
     step kept) or 1 (realtime: only the newest input, no backlog); an explicit value stays."""
-    from oossim_ros.parameters import resolved_input_depth
+    from oossim_ros.config.schema import resolved_input_depth
     out = tmp_path / 'p.yaml'
     assert prepare_run.main(['--config-dir', str(CONFIG), '--bag-dir', 'b', '--output', str(out),
                              *args]) == 0
@@ -128,7 +128,7 @@ def test_rate_sets_the_sample_time_of_every_node(tmp_path):
 def test_command_line_sections_of_a_node(tmp_path):
     """What a node's command line gives it: its own section and -p must be known to it;
     a wildcard section may carry other nodes' parameters."""
-    from oossim_ros.run_config import ros_args_sections
+    from oossim_ros.config.run_config import ros_args_sections
     f = tmp_path / 's.yaml'
     f.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'seed': 1, 'bag_dir': 'x'}},
                                  'tdpa': {'ros__parameters': {'pc_mode': 'off'}},

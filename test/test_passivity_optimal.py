@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from oossim_ros import rotation
-from oossim_ros.delay_line import DelayLine, delay_samples
-from oossim_ros.passivity import PassivityController, optimal_beta
-from oossim_ros.rigid_body import RigidBody
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.delay.delay_line import DelayLine, delay_samples
+from oossim_ros.blocks.passivity.controller import PassivityController, optimal_beta
+from oossim_ros.blocks.satellite.rigid_body import RigidBody
 
 T, EPS = 1e-3, 1e-3
 
@@ -229,7 +229,7 @@ def test_mode_switch_is_bumpless_and_starts_passive():
     """A contact with a delayed twist: switching the controller off mid-contact and on again
     changes the command per cycle no more than the contact itself does (the difference the
     switch makes fades out), and the switch on writes off the deficit left while off."""
-    from oossim_ros.passivity import PassivityController
+    from oossim_ros.blocks.passivity.controller import PassivityController
     T, n = 1e-3, 800
     pc = PassivityController(T, 'standard', beta_max=1.0)
     t = np.arange(n) * T

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from oossim_ros.arm_plant import ArmPlant
-from oossim_ros.carrier_plant import CarrierPlant
-from oossim_ros.plant_stepper import PlantStepper, StepperConfig
-from oossim_ros.push_schedule import PushSchedule
-from oossim_ros.safety import SafetyLimits
+from oossim_ros.blocks.robot.arm.plant import ArmPlant
+from oossim_ros.blocks.robot.carrier import CarrierPlant
+from oossim_ros.blocks.robot.stepper import PlantStepper, StepperConfig
+from oossim_ros.blocks.robot.pushes import PushSchedule
+from oossim_ros.blocks.robot.safety import SafetyLimits
 
 T = 1e-3
 LIMITS = SafetyLimits(max_speed=0.5, max_angular_speed=1.0, max_acceleration=5.0,

@@ -15,7 +15,7 @@ from conftest import next_domain_id
 
 
 def test_the_fastdds_profile_is_used_unless_the_user_names_one(monkeypatch):
-    from oossim_ros.nodes import runtime
+    from oossim_ros.ros import runtime
     for v in runtime.PROFILE_VARIABLES:     # recorded, so both are restored afterwards
         monkeypatch.setenv(v, '')
         monkeypatch.delenv(v)
@@ -39,8 +39,8 @@ def test_recorder_reports_the_writers_it_has_matched(tmp_path):
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
-    from oossim_ros import topics
-    from oossim_ros.nodes.runtime import LOOP_QOS, qos_for
+    from oossim_ros.wire import topics
+    from oossim_ros.ros.runtime import LOOP_QOS, qos_for
     exe = shutil.which('recorder')
     assert exe, 'recorder executable not installed'
     domain = next_domain_id()
@@ -113,7 +113,7 @@ def test_writers_the_recorder_cannot_match_do_not_hold_the_start(tmp_path):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
     from conftest import start_graph, wait_graph
-    from oossim_ros.tools import shm_clean
+    from oossim_ros.ros.middleware import shm_clean
     domain = next_domain_id()
     bag = tmp_path / 'bag'
     since = time.time() - 1

@@ -16,8 +16,8 @@ from conftest import ROOT, next_domain_id, start_graph, wait_graph
 from oossim_ros.analysis.bag_data import read_bag
 from oossim_ros.analysis.sdr import (DURATIONS, SdrInputs, analyze_sdr, compute_sdr,
                                      schedule_duration, sdr_schedule)
-from oossim_ros.push_schedule import PushSchedule
-from oossim_ros.rotation import exp, to_matrix
+from oossim_ros.blocks.robot.pushes import PushSchedule
+from oossim_ros.blocks.rotation import exp, to_matrix
 from oossim_ros.tools import sdr_experiment
 
 T = 1e-3

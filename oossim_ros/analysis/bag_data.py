@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import topics as _topics
+from oossim_ros.wire import topics as _topics
 
 __all__ = ['BagData', 'BagError', 'FIXED_LAYOUT', 'read_bag']
 

@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import topics as graph_topics
-from .energy import (WRENCH_FIELDS, MissingTopic, bag_name, columns, control_period, join,
+from oossim_ros.wire import topics as graph_topics
+from oossim_ros.analysis.energy import (WRENCH_FIELDS, MissingTopic, bag_name, columns, control_period, join,
                      kinetic_energy, present, seconds, series)
 
 GROUND_TRUTH_ON_N = 1.0      # ground truth has no noise: a low threshold suffices

@@ -15,7 +15,7 @@ v2(k) = ``/tdpa/twist``, both [v; ω] in world axes.
 * TDPA: W, E_d, W + E_d = ``/tdpa/record`` observed, dissipated, passivity; passivity
   proof = min_t (W + E_d); channel (delay + controller + robot, measured twist) W_c, robot
   share W_p = ``/tdpa/record`` channel, plant; min_t W_c.
-Topics are named by ``oossim_ros.topics`` (a ``Topic`` or a bag name); record fields by
+Topics are named by ``oossim_ros.wire.topics`` (a ``Topic`` or a bag name); record fields by
 their names in ``topics.LAYOUTS`` (:func:`columns`).
 Pure (no ROS imports); figures carry their unit in the key (``_J``, ``_s``).
 """
@@ -27,10 +27,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .. import topics as graph_topics
-from ..parameters import NODE_PARAMETERS, defaults
-from ..topics import Topic
-from .bag_data import FIXED_LAYOUT
+from oossim_ros.wire import topics as graph_topics
+from oossim_ros.config.schema import NODE_PARAMETERS, defaults
+from oossim_ros.wire.topics import Topic
+from oossim_ros.analysis.bag_data import FIXED_LAYOUT
 
 NS_PER_S = 1e9
 PASSIVITY_TOLERANCE_J = 1e-12   # |W + E_d| below this is floating-point rounding

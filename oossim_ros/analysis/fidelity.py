@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from .. import topics as graph_topics
-from ..rigid_body import RigidBody
-from .energy import (MissingTopic, bag_name, columns, control_period, join, join_arrays,
+from oossim_ros.wire import topics as graph_topics
+from oossim_ros.blocks.satellite.rigid_body import RigidBody
+from oossim_ros.analysis.energy import (MissingTopic, bag_name, columns, control_period, join, join_arrays,
                      present, rotation_matrices, seconds, series)
 
 AXES = graph_topics.LAYOUTS[graph_topics.SAT_TWIST.type]   # vx vy vz wx wy wz

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .. import topics as graph_topics
+from oossim_ros.wire import topics as graph_topics
 
 AXES = graph_topics.LAYOUTS[graph_topics.SAT_TWIST.type]   # vx vy vz wx wy wz
 FORCE_AXES = ('f_x', 'f_y', 'f_z')

@@ -15,15 +15,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import topics as graph_topics
-from .contacts import analyze_contacts
-from .energy import (BETA_FIELDS, MissingTopic, analyze_energy, bag_name, node_parameters,
+from oossim_ros.wire import topics as graph_topics
+from oossim_ros.analysis.contacts import analyze_contacts
+from oossim_ros.analysis.energy import (BETA_FIELDS, MissingTopic, analyze_energy, bag_name, node_parameters,
                      present, resolve, seconds, series as topic_series)
-from .fidelity import analyze_fidelity
-from .timing import analyze_timing
+from oossim_ros.analysis.fidelity import analyze_fidelity
+from oossim_ros.analysis.timing import analyze_timing
 
 if TYPE_CHECKING:
-    from .bag_data import BagData
+    from oossim_ros.analysis.bag_data import BagData
 
 Result = dict[str, Any]
 
@@ -64,7 +64,7 @@ def _run_section(bag: Any, params: dict[str, dict[str, Any]]) -> dict[str, Any]:
 def _sdr(bag: Any, result: Result) -> None:
     """The SDR experiment of a half-sine run (module written separately: optional)."""
     try:
-        from . import sdr as sdr_module
+        from oossim_ros.analysis import sdr as sdr_module
     except ImportError as exc:
         result['notes'].append(f'SDR skipped: oossim_ros.analysis.sdr unavailable ({exc})')
         return

@@ -36,9 +36,9 @@ from typing import Any
 
 import numpy as np
 
-from .. import topics as graph_topics
-from ..push_schedule import PULSE_FIELDS, PushSchedule
-from ..rotation import to_matrix
+from oossim_ros.wire import topics as graph_topics
+from oossim_ros.blocks.robot.pushes import PULSE_FIELDS, PushSchedule
+from oossim_ros.blocks.rotation import to_matrix
 
 DURATIONS = (0.005, 0.017, 0.051)        # s, the paper's 5, 17, 51 ms
 PEAK_FORCE = 40.0                        # N, half-sine peak of the force pulses
@@ -377,7 +377,7 @@ def _topic(bag: Any, name: str) -> str:
         return '/' + name
     hits = [t for t in bag.topics if t.endswith('/' + name)]
     if len(hits) != 1:
-        from .bag_data import BagError
+        from oossim_ros.analysis.bag_data import BagError
         raise BagError(f'{bag.path}: no (unique) topic {name!r}; has {sorted(bag.topics)}')
     return hits[0]
 
@@ -403,7 +403,7 @@ def inputs_from_bag(bag: Any, settle_steps: int = 0) -> SdrInputs | None:
     try:
         params = yaml.safe_load(bag.metadata['oossim']['run_parameters']) or {}
     except KeyError:
-        from .bag_data import BagError
+        from oossim_ros.analysis.bag_data import BagError
         raise BagError(f'{bag.path}: no run parameters (metadata oossim/run_parameters); '
                        'not a bag of this project') from None
 
@@ -440,7 +440,7 @@ def analyze_sdr(bag: Any, settle_steps: int = 0) -> SdrResult | None:
     """SDR experiment of a recorded run (a BagData or a bag path); None without
     half-sine pushes. ``settle_steps``: robot sample = first after the pulse + this."""
     if isinstance(bag, (str, Path)):
-        from .bag_data import read_bag
+        from oossim_ros.analysis.bag_data import read_bag
         bag = read_bag(bag)
     inp = inputs_from_bag(bag, settle_steps)
     return None if inp is None else compute_sdr(inp)

@@ -48,9 +48,9 @@ def _unique_names(results: list[dict[str, Any]]) -> list[str]:
 
 
 def _load(path: str) -> dict[str, Any]:
-    from ..analysis.bag_data import BagError, read_bag
-    from ..analysis.energy import node_parameters, present
-    from ..analysis.report import analyze_bag, expected_topics
+    from oossim_ros.analysis.bag_data import BagError, read_bag
+    from oossim_ros.analysis.energy import node_parameters, present
+    from oossim_ros.analysis.report import analyze_bag, expected_topics
     try:
         bag = read_bag(path)
     except BagError as exc:
@@ -66,7 +66,7 @@ def _load(path: str) -> dict[str, Any]:
 
 def run(argv: list[str] | None = None) -> int:
     a = _parser().parse_args(argv)
-    from ..analysis.report import compare_table, format_table, to_json
+    from oossim_ros.analysis.report import compare_table, format_table, to_json
     results = [_load(p) for p in a.bags]
     names = _unique_names(results)
     blocks = []
@@ -80,7 +80,7 @@ def run(argv: list[str] | None = None) -> int:
         print('\n== comparison ==')
         print(compare_table(pairs))
     if a.plots:
-        from ..analysis.plots import plot_bag, plot_compare
+        from oossim_ros.analysis.plots import plot_bag, plot_compare
         out = Path(a.plots)
         try:
             out.mkdir(parents=True, exist_ok=True)

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import topics
-from ..analysis.bag_data import read_bag
-from ..analysis.energy import columns, join
+from oossim_ros.wire import topics
+from oossim_ros.analysis.bag_data import read_bag
+from oossim_ros.analysis.energy import columns, join
 
 CONTACT_FORCE_N = 1.0   # |ground-truth contact force| above this: in contact
 

@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 from mcap.reader import make_reader
 
-from .. import cdr, topics
-from .hop_floor import CHAIN_HOPS, measure as hop_floor
-from .loop_ceiling import ceiling_steps_per_second
-from .summary import summarize
+from oossim_ros.wire import cdr, topics
+from oossim_ros.tools.hop_floor import CHAIN_HOPS, measure as hop_floor
+from oossim_ros.tools.loop_ceiling import ceiling_steps_per_second
+from oossim_ros.tools.summary import summarize
 
 ROOT = Path(__file__).resolve().parents[2]
 _AGE = len(topics.LAYOUTS[topics.PLANT_RECORD.type]) - 1

@@ -39,7 +39,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__, topics
+from oossim_ros import __version__
+
+from oossim_ros.wire import topics
 
 GOAL_S = 30.0
 T0_NS = 1_750_000_000_000_000_000   # wall-clock epoch of the synthetic log times
@@ -90,7 +92,7 @@ def fields(type_name: str) -> tuple[str, ...]:
     """Message paths of the float64 fields of a fixed-layout type, in the column order of
     BagData.values(): the message definition's float64s in CDR order are the fields
     ``topics.LAYOUTS`` names, which bag_data.FIXED_LAYOUT orders as columns."""
-    from ..analysis.bag_data import FIXED_LAYOUT
+    from oossim_ros.analysis.bag_data import FIXED_LAYOUT
     if type_name == topics.CLOCK.type:
         return ()
     paths = _float_paths(message_class(type_name))
@@ -245,8 +247,8 @@ def synthesize(bag_dir: str | Path, minutes: float = 10.0, rate: float = 1000.0,
 
     import yaml
 
-    from ..analysis.bag_data import FIXED_LAYOUT
-    from ..bag_writer import BagWriter
+    from oossim_ros.analysis.bag_data import FIXED_LAYOUT
+    from oossim_ros.wire.bag_writer import BagWriter
 
     rng = np.random.default_rng(seed)
     period = int(round(_NS / rate))
@@ -351,7 +353,7 @@ def check_cdr(bag_dir: Path, temps: list[Template], window: int = 3000) -> int:
     from mcap.reader import make_reader
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from ..analysis.bag_data import read_bag
+    from oossim_ros.analysis.bag_data import read_bag
     bag = read_bag(bag_dir)
     by_topic = {tp.topic: tp for tp in temps}
     allt = np.sort(np.concatenate([bag.log_time(t) for t in by_topic]))
@@ -376,7 +378,7 @@ def check_cdr(bag_dir: Path, temps: list[Template], window: int = 3000) -> int:
 
 
 def time_ours(bag_dir: Path) -> tuple[float, int, object]:
-    from ..analysis.bag_data import FIXED_LAYOUT, read_bag
+    from oossim_ros.analysis.bag_data import FIXED_LAYOUT, read_bag
     t = time.perf_counter()
     bag = read_bag(bag_dir)
     for topic, typ in bag.topics.items():
@@ -485,8 +487,8 @@ def _timings(a, bag_dir: Path, minutes: float | None) -> int:
         minutes = steps / 60_000.0
         print(f'bag {bag_dir}: {ours_n:,} messages, {size / 1e6:.1f} MB, '
               f'{steps:,} clock steps ({minutes:.2f} min at 1 kHz)')
-    from ..analysis import bag_data
-    from ..analysis.bag_data import FIXED_LAYOUT
+    from oossim_ros.analysis import bag_data
+    from oossim_ros.analysis.bag_data import FIXED_LAYOUT
     rows = [_row('bag_data: read_bag + values()', ours_n, ours_s,
                  f'CPU {ours_cpu:.2f} s (main + {bag_data._WORKERS} decompression threads)')]
     if bag.notes:

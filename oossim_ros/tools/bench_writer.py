@@ -27,8 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from .. import topics
-from ..bag_writer import BagWriter
+from oossim_ros.wire import topics
+from oossim_ros.wire.bag_writer import BagWriter
 
 _POOL = 512   # distinct payloads per channel (cycled)
 

@@ -30,9 +30,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .. import rotation
-from ..arm_plant import ArmPlant
-from ..ft_compensation import FtCompensation
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.arm.plant import ArmPlant
+from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
 
 BACKENDS = ('mujoco', 'pinocchio')
 VIB_JOINT = 2                     # A3, the elbow

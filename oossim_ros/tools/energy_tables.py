@@ -9,8 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ..ideal_loop import contact_run, tumbler_run
-from .bag_metrics import run_metrics
+from oossim_ros.blocks.satellite.ideal_loop import contact_run, tumbler_run
+from oossim_ros.tools.bag_metrics import run_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
 

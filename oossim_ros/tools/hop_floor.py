@@ -29,7 +29,7 @@ def _pong_node():
     from geometry_msgs.msg import TwistStamped
     from rclpy.node import Node
 
-    from ..nodes.runtime import LOOP_QOS
+    from oossim_ros.ros.runtime import LOOP_QOS
     node = Node('hop_floor_pong')
     pub = node.create_publisher(TwistStamped, PONG, LOOP_QOS)
     node.create_subscription(TwistStamped, PING, pub.publish, LOOP_QOS)
@@ -40,7 +40,7 @@ def _ping(round_trips: int, ex, node) -> np.ndarray:
     """Round-trip times (s) of ``round_trips`` ping-pongs, after discovery and warm-up."""
     from geometry_msgs.msg import TwistStamped
 
-    from ..nodes.runtime import LOOP_QOS
+    from oossim_ros.ros.runtime import LOOP_QOS
     pub = node.create_publisher(TwistStamped, PING, LOOP_QOS)
     got: list[float] = []
     node.create_subscription(TwistStamped, PONG, lambda _m: got.append(time.perf_counter()),
@@ -71,7 +71,7 @@ def measure(round_trips: int = 2000, in_process: bool = False) -> dict[str, floa
     """{'hop_p50_us', 'hop_p99_us', 'chain_steps_per_s'} (one hop = half a round trip)."""
     import rclpy
     from rclpy.node import Node
-    from ..nodes.runtime import make_executor
+    from oossim_ros.ros.runtime import make_executor
     rclpy.init()
     child = None
     try:
@@ -100,7 +100,7 @@ def _serve_pong() -> None:
 
     import rclpy
 
-    from ..nodes.runtime import make_executor
+    from oossim_ros.ros.runtime import make_executor
     rclpy.init()
     ex = make_executor()
     ex.add_node(_pong_node())

@@ -9,14 +9,14 @@ import time
 
 import numpy as np
 
-from .. import rotation
-from ..arm_plant import ArmPlant
-from ..carrier_plant import CarrierPlant
-from ..delay_line import delay_model_from_params
-from ..ft_compensation import FtCompensation
-from ..passivity import PassivityController
-from ..rigid_body import RigidBody
-from ..twist_transport import com_to_sensor, sensor_to_com
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.arm.plant import ArmPlant
+from oossim_ros.blocks.robot.carrier import CarrierPlant
+from oossim_ros.blocks.delay.delay_line import delay_model_from_params
+from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
+from oossim_ros.blocks.passivity.controller import PassivityController
+from oossim_ros.blocks.satellite.rigid_body import RigidBody
+from oossim_ros.blocks.twist_transport import com_to_sensor, sensor_to_com
 
 
 def ceiling_steps_per_second(steps: int = 3000, period: float = 1e-3,

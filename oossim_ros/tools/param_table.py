@@ -2,7 +2,7 @@
 the graph-wide ones once, then each node's own; `live` marks those ros2 param set may
 change during a run."""
 
-from ..parameters import GRAPH, GRAPH_NAMES, NODE_PARAMETERS
+from oossim_ros.config.schema import GRAPH, GRAPH_NAMES, NODE_PARAMETERS
 
 
 def _table(specs) -> list[str]:

@@ -10,10 +10,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..delay_line import path_model
-from ..parameters import ParameterError
-from ..push_schedule import PushSchedule
-from ..run_config import WILDCARD, compose, load_scenario, parse_set, to_ros_parameters
+from oossim_ros.blocks.delay.delay_line import path_model
+from oossim_ros.config.schema import ParameterError
+from oossim_ros.blocks.robot.pushes import PushSchedule
+from oossim_ros.config.run_config import WILDCARD, compose, load_scenario, parse_set, to_ros_parameters
 
 
 def overrides_from_args(a: argparse.Namespace) -> list[tuple[str, str, object]]:

@@ -16,7 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ..analysis.sdr import analyze_sdr, schedule_yaml, sdr_schedule
+from oossim_ros.analysis.sdr import analyze_sdr, schedule_yaml, sdr_schedule
 
 ROOT = Path(__file__).resolve().parents[2]
 

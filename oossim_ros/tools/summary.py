@@ -9,8 +9,8 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from .. import topics
-from ..analysis.energy import bag_name
+from oossim_ros.wire import topics
+from oossim_ros.analysis.energy import bag_name
 
 CLOCK, WRENCH, SATELLITE, DIAGNOSTICS = (bag_name(t) for t in (
     topics.CLOCK, topics.FT_WRENCH, topics.SAT_RECORD, topics.DIAGNOSTICS))

@@ -55,12 +55,12 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from . import rotation
-from .dc_motor import LatencyFifo
-from .plant import Payload, Plant
-from .plant import check_number as _number
-from .plant import check_inertia
-from .plant import check_vector as _vector
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.arm.dc_motor import LatencyFifo
+from oossim_ros.blocks.robot.plant import Payload, Plant
+from oossim_ros.blocks.robot.plant import check_number as _number
+from oossim_ros.blocks.robot.plant import check_inertia
+from oossim_ros.blocks.robot.plant import check_vector as _vector
 
 JOINT_NAMES = ['carrier_x', 'carrier_y', 'carrier_z',
                'carrier_yaw', 'carrier_pitch', 'carrier_roll']

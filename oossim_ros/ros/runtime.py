@@ -24,11 +24,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from .. import __version__, topics
-from ..parameters import (BOOL, DOUBLE, DOUBLE_ARRAY, GRAPH_NAMES, INT, NODE_PARAMETERS,
+from oossim_ros import __version__
+
+from oossim_ros.wire import topics
+from oossim_ros.config.schema import (BOOL, DOUBLE, DOUBLE_ARRAY, GRAPH_NAMES, INT, NODE_PARAMETERS,
                           ParameterError, known_anywhere, resolved_input_depth)
-from ..run_config import ros_args_sections
-from .exit_timer import arm_exit
+from oossim_ros.config.run_config import ros_args_sections
+from oossim_ros.ros.middleware.exit_timer import arm_exit
 
 # Lockstep loses a step if a message is lost: reliable, with room for bursts (depth 1000
 # measured no faster or safer than 100 for the loop's own readers).
@@ -291,7 +293,7 @@ def _drain_until_quiet(ex, nodes: list[OossimNode]) -> None:
 
 # Fast DDS profile with a 50 ms writer heartbeat (see the file); Fast DDS reads it when
 # the first participant is created.
-FASTDDS_PROFILE = Path(__file__).with_name('fastdds_profile.xml')
+FASTDDS_PROFILE = Path(__file__).parent / 'middleware' / 'fastdds_profile.xml'
 PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 

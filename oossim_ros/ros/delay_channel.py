@@ -13,11 +13,11 @@ from collections import deque
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from oossim_interfaces.msg import DelayRecord, PlantRecord
 
-from .. import cdr, topics
-from ..delay_line import path_model
-from . import messages
-from .runtime import run
-from .step_node import StepNode
+from oossim_ros.wire import cdr, topics
+from oossim_ros.blocks.delay.delay_line import path_model
+from oossim_ros.ros import messages
+from oossim_ros.ros.runtime import run
+from oossim_ros.ros.step_node import StepNode
 
 LAG_WINDOW = 50        # plant steps the transport lag estimate is the median of
 _AGE = len(topics.LAYOUTS[topics.PLANT_RECORD.type]) - 1   # command_age: the last field

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rigid_body import RigidBody
+from oossim_ros.blocks.satellite.rigid_body import RigidBody
 
 
 def contact_run(integrator: str, T: float, k_wall: float, duration: float = 30.0,

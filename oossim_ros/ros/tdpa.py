@@ -7,12 +7,14 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from oossim_interfaces.msg import TdpaRecord
 
-from .. import cdr, rotation, topics
-from ..passivity import PassivityController
-from ..twist_transport import sensor_to_com
-from . import messages
-from .runtime import run
-from .step_node import StepNode
+from oossim_ros.wire import cdr, topics
+
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.passivity.controller import PassivityController
+from oossim_ros.blocks.twist_transport import sensor_to_com
+from oossim_ros.ros import messages
+from oossim_ros.ros.runtime import run
+from oossim_ros.ros.step_node import StepNode
 
 
 class TdpaNode(StepNode):

@@ -65,13 +65,13 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from . import rotation
-from .arm_description import FLANGE_DOWN, GRAVITY, ArmDescription
-from .dc_motor import DCMotorBank, LatencyFifo, MotorParams, design_gains, kr120_motor_params
-from .plant import Payload, Plant
-from .plant import check_number as _number
-from .plant import check_inertia as _inertia
-from .plant import check_vector as _vector
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.arm.description import FLANGE_DOWN, GRAVITY, ArmDescription
+from oossim_ros.blocks.robot.arm.dc_motor import DCMotorBank, LatencyFifo, MotorParams, design_gains, kr120_motor_params
+from oossim_ros.blocks.robot.plant import Payload, Plant
+from oossim_ros.blocks.robot.plant import check_number as _number
+from oossim_ros.blocks.robot.plant import check_inertia as _inertia
+from oossim_ros.blocks.robot.plant import check_vector as _vector
 
 CONTACT_IMPEDANCE = 1e-4         # constant solimp d of the MuJoCo wall contact (see below)
 FACE_CONTACTS = 4                # corner contacts of a face-on box against the plane

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import rotation
+from oossim_ros.blocks import rotation
 
 
 class FtCompensation:

@@ -4,13 +4,13 @@ The processes of the default graph are the facility's structure; composing them 
 the inter-process transport from the loop (see the README's performance figures).
 """
 
-from .delay_channel import DelayChannelNode
-from .ft_sensor import FtSensorNode
-from .recorder import RecorderNode
-from .robot_plant import RobotPlantNode
-from .runtime import run
-from .satellite_dynamics import SatelliteDynamicsNode
-from .tdpa import TdpaNode
+from oossim_ros.ros.delay_channel import DelayChannelNode
+from oossim_ros.ros.ft_sensor import FtSensorNode
+from oossim_ros.ros.recorder import RecorderNode
+from oossim_ros.ros.robot_plant import RobotPlantNode
+from oossim_ros.ros.runtime import run
+from oossim_ros.ros.satellite_dynamics import SatelliteDynamicsNode
+from oossim_ros.ros.tdpa import TdpaNode
 
 
 def main():

@@ -8,10 +8,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .. import cdr, topics
-from ..stamp_sync import REMEMBERED, StampSync
-from . import messages
-from .runtime import OossimNode, writer_qos
+from oossim_ros.wire import cdr, topics
+from oossim_ros.wire.stamp_sync import REMEMBERED, StampSync
+from oossim_ros.ros import messages
+from oossim_ros.ros.runtime import OossimNode, writer_qos
 
 Outputs = list[tuple[Any, Any]]   # (publisher, message) pairs of one step
 

@@ -17,15 +17,17 @@ from rosgraph_msgs.msg import Clock
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_msgs.msg import String
 
-from .. import cdr, rotation, topics
-from ..arm_plant import ArmPlant
-from ..carrier_plant import CarrierPlant
-from ..plant_stepper import PlantStepper, StepperConfig
-from ..push_schedule import PushSchedule
-from ..safety import SafetyLimits
-from ..twist_transport import com_to_sensor
-from . import messages
-from .runtime import OossimNode, qos_for, run, writer_qos
+from oossim_ros.wire import cdr, topics
+
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.arm.plant import ArmPlant
+from oossim_ros.blocks.robot.carrier import CarrierPlant
+from oossim_ros.blocks.robot.stepper import PlantStepper, StepperConfig
+from oossim_ros.blocks.robot.pushes import PushSchedule
+from oossim_ros.blocks.robot.safety import SafetyLimits
+from oossim_ros.blocks.twist_transport import com_to_sensor
+from oossim_ros.ros import messages
+from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
 
 _TOPICS = {t.name: t for t in topics.ALL}
 PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup_size',

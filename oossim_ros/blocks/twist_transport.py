@@ -6,7 +6,7 @@ v_B = v_A + ω × (B − A), ω unchanged.
 
 import numpy as np
 
-from . import rotation
+from oossim_ros.blocks import rotation
 
 
 def shift_twist(twist: np.ndarray, offset_world: np.ndarray) -> np.ndarray:

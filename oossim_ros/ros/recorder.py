@@ -14,9 +14,11 @@ from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
-from .. import __version__, cdr, topics
-from ..bag_writer import BagWriter, default_qos
-from .runtime import OossimNode, qos_for, run, writer_qos
+from oossim_ros import __version__
+
+from oossim_ros.wire import cdr, topics
+from oossim_ros.wire.bag_writer import BagWriter, default_qos
+from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
 
 
 def message_class(type_name: str):

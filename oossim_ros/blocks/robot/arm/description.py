@@ -51,8 +51,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import rotation
-from .plant import Payload
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.plant import Payload
 
 GRAVITY = (0.0, 0.0, -9.81)
 JOINT_NAMES = ('joint_a1', 'joint_a2', 'joint_a3', 'joint_a4', 'joint_a5', 'joint_a6')

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import rotation
+from oossim_ros.blocks import rotation
 
 INTEGRATORS = ('euler', 'passive', 'reference')
 

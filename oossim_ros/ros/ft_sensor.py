@@ -6,12 +6,14 @@ import numpy as np
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from std_srvs.srv import Trigger
 
-from .. import rotation, topics
-from ..ft_compensation import FtCompensation
-from ..ft_sensor_model import FtSensorModel
-from . import messages
-from .runtime import run
-from .step_node import StepNode
+from oossim_ros.blocks import rotation
+
+from oossim_ros.wire import topics
+from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
+from oossim_ros.blocks.ft_sensor.sensor_model import FtSensorModel
+from oossim_ros.ros import messages
+from oossim_ros.ros.runtime import run
+from oossim_ros.ros.step_node import StepNode
 
 
 class FtSensorNode(StepNode):

@@ -4,11 +4,11 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from oossim_interfaces.msg import SatelliteRecord
 
-from .. import cdr, topics
-from ..rigid_body import RigidBody
-from . import messages
-from .runtime import run
-from .step_node import StepNode
+from oossim_ros.wire import cdr, topics
+from oossim_ros.blocks.satellite.rigid_body import RigidBody
+from oossim_ros.ros import messages
+from oossim_ros.ros.runtime import run
+from oossim_ros.ros.step_node import StepNode
 
 
 class SatelliteDynamicsNode(StepNode):

@@ -29,11 +29,11 @@ from typing import Protocol
 
 import numpy as np
 
-from . import rotation
-from .plant import Plant
-from .push_schedule import PushSchedule
-from .safety import SafetyLimits
-from .twist_transport import com_to_sensor
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.plant import Plant
+from oossim_ros.blocks.robot.pushes import PushSchedule
+from oossim_ros.blocks.robot.safety import SafetyLimits
+from oossim_ros.blocks.twist_transport import com_to_sensor
 
 TIMINGS = ('lockstep', 'realtime')
 

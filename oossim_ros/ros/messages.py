@@ -1,4 +1,4 @@
-"""The loop's messages as serialized CDR (``oossim_ros.cdr``): rclpy publishes the bytes as
+"""The loop's messages as serialized CDR (``oossim_ros.wire.cdr``): rclpy publishes the bytes as
 they are and the subscriptions take them raw, so no Python message object is built on
 the hot path. Input validity checks."""
 
@@ -10,7 +10,7 @@ import numpy as np
 from geometry_msgs.msg import (AccelStamped, PoseStamped, TwistStamped, Vector3Stamped,
                                WrenchStamped)
 
-from .. import cdr
+from oossim_ros.wire import cdr
 
 MAX_ABS = 1e6   # larger magnitudes (N, m/s, m, ...) are absurd in every field of the graph
 # float64 fields of each stamped input type, in message order

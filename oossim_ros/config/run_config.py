@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from .parameters import (GRAPH, GRAPH_NAMES, NODE_PARAMETERS, ParameterError, spec_of,
+from oossim_ros.config.schema import (GRAPH, GRAPH_NAMES, NODE_PARAMETERS, ParameterError, spec_of,
                          validate_node)
 
 WILDCARD = '/**'
