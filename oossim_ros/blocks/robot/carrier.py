@@ -17,15 +17,9 @@ Mock-up: body frame = sensor frame S; a ``force`` and a ``torque`` sensor on a
   is independent of the box geometry (default: the box centre).
 Contact: a fixed infinite plane, face x = ``contact_position`` (normal -x); only
   the mock-up box collides with it (contype/conaffinity); frictionless (condim 1:
-  a friction row this soft would only be a weak viscous drag).
-  MuJoCo's direct ``solref = (-k_s, -b_s)`` is mass-normalised: with a constant
-  impedance d (solimp dmin = dmax = d) an active contact row obeys exactly
-  f = (k_s·p + b_s·ṗ)/((1-d)·Â) + d/((1-d)·Â)·p̈  (p: penetration, Â: the
-  row's diagonal inverse inertia, ``efc_diagA`` = mock-up ``body_invweight0``).
-  So k_s = (K/4)(1-d)Â and b_s = (B/4)(1-d)Â give each of the 4 corner
-  contacts of a face-on box K/4 [N/m] and B/4 [N·s/m]: face-on total K, B
-  (an edge contact has K/2, a vertex K/4). d = 1e-3 keeps the spurious added
-  mass 4·d/((1-d)·Â) at 0.4 kg for the default mock-up.
+  a friction row this soft would only be a weak viscous drag). solref from the
+  stiffness K and damping B as in ``mujoco_mockup`` (face-on total K, B); d = 1e-3
+  keeps the spurious added mass 4·d/((1-d)·Â) at 0.4 kg for the default mock-up.
 Servo, per physics substep h = T/substeps: the setpoint pose integrates the
   held command twist (p = p_k + v·t, R = exp([ω]·t)·R_k, t from the period
   start), q_d by analytic inverse kinematics, q̇_d = J(q_d)⁻¹·cmd, and
@@ -40,10 +34,8 @@ Servo, per physics substep h = T/substeps: the setpoint pose integrates the
   decay 78 1/s; a constant twist is tracked exactly (no lag).
 Outputs are the current state: each step ends with a forward pass in which the
   servo tracks the setpoint of now with the command held (as a sampled sensor).
-Sign: MuJoCo's force/torque sensors report the wrench the parent (flange)
-  exerts on the child (mock-up) in the site frame; ``flange_wrench`` is its
-  negative (the mock-up on the flange: hanging at rest f_world = m·g, torque
-  r_com × m·g). ``mj_contactForce`` gives the force of geom1 on geom2.
+Sign: ``flange_wrench`` is the wrench of the mock-up on the flange (hanging at rest
+  f_world = m·g, torque r_com × m·g).
 """
 
 from __future__ import annotations
@@ -57,6 +49,7 @@ import numpy as np
 
 from oossim_ros.blocks import rotation
 from oossim_ros.blocks.robot.arm.dc_motor import LatencyFifo
+from oossim_ros.blocks.robot.mujoco_mockup import MujocoMockup
 from oossim_ros.blocks.robot.plant import Payload, Plant
 from oossim_ros.blocks.robot.plant import check_number as _number
 from oossim_ros.blocks.robot.plant import check_inertia
@@ -68,7 +61,6 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 LINK_MASS = 1.0                # kg, each carrier link
 LINK_INERTIA = 0.01            # kg·m², each carrier link (diagonal)
 CONTACT_IMPEDANCE = 1e-3       # constant solimp d of the wall contact
-FACE_CONTACTS = 4              # corner contacts of a face-on box against the plane
 PITCH_LIMIT = math.radians(85.0)
 
 DEFAULTS: dict[str, Any] = dict(
@@ -153,8 +145,9 @@ def _unwrap(angle: float, near: float) -> float:
     return angle + 2.0 * math.pi * round((near - angle) / (2.0 * math.pi))
 
 
-class CarrierPlant(Plant):
-    """MuJoCo 6-DoF carrier + mock-up + wall; see the module docstring."""
+class CarrierPlant(MujocoMockup, Plant):
+    """MuJoCo 6-DoF carrier + mock-up + wall; see the module docstring (outputs and wall
+    calibration: ``mujoco_mockup``)."""
 
     joint_names: list[str]
 
@@ -221,17 +214,8 @@ class CarrierPlant(Plant):
                                      [kd_lin] * 3 + [kd_rot] * 3)))
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
-        m = self.model
         self.joint_names = list(JOINT_NAMES)
-        self._body = m.body('mockup').id
-        self._geom = m.geom('mockup_box').id
-        self._wall = m.geom('wall').id
-        self._adr_f = int(m.sensor_adr[m.sensor('ft_force').id])
-        self._adr_t = int(m.sensor_adr[m.sensor('ft_torque').id])
-        self._site = m.site('ft_sensor').id
-        # contact calibration: direct solref is per unit of the row's inverse inertia
-        a_hat = float(m.body_invweight0[self._body, 0])
-        self._solref_scale = (1.0 - CONTACT_IMPEDANCE) * a_hat / FACE_CONTACTS
+        self._bind_mockup(CONTACT_IMPEDANCE)
         self.set_contact(self.contact_stiffness, self.contact_damping)
 
         self.servo_gains = dict(kp_lin=kp_lin, kd_lin=kd_lin, kp_rot=kp_rot, kd_rot=kd_rot)
@@ -304,7 +288,7 @@ class CarrierPlant(Plant):
         d.qvel[:] = self._joint_rates(self._ang_d, twist)
         self._p_d = d.qpos[:3].copy()
         self._hold()
-        self._q_d = rotation.from_matrix(self._sensor_matrix())
+        self._q_d = rotation.from_matrix(self.sensor_pose()[1])
         self._commands.fill(twist.copy())      # steady motion: the pending commands too
 
     def _hold(self) -> None:
@@ -348,9 +332,7 @@ class CarrierPlant(Plant):
     def set_contact(self, stiffness: float, damping: float) -> None:
         """The wall's stiffness (N/m) and damping (N·s/m) from the next period on."""
         self.contact_stiffness, self.contact_damping = float(stiffness), float(damping)
-        k = self._solref_scale
-        self.model.geom_solref[self._wall] = (-stiffness * k, -damping * k)
-        self.model.geom_solref[self._geom] = (-stiffness * k, -damping * k)
+        super().set_contact(stiffness, damping)
 
     def set_external_wrench(self, wrench_world: Sequence[float]) -> None:
         """Extra push on the mock-up COM, [f, τ] world axes (held until changed)."""
@@ -362,61 +344,10 @@ class CarrierPlant(Plant):
     def joint_velocities(self) -> np.ndarray:
         return self.data.qvel.copy()
 
-    def _sensor_matrix(self) -> np.ndarray:
-        return self.data.site_xmat[self._site].reshape(3, 3).copy()
-
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.data.site_xpos[self._site].copy(), rotation.from_matrix(self._sensor_matrix())
-
-    def tcp_twist(self) -> np.ndarray:
-        out = np.empty(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site,
-                                 out, 0)
-        return np.concatenate((out[3:], out[:3]))
-
-    def tcp_acceleration(self) -> np.ndarray:
-        """[a_S; α] of the sensor frame (world axes) at the instant of flange_wrench(),
-        gravity excluded (what an ideal IMU on the flange minus g reports)."""
-        out = np.empty(6)
-        mujoco.mj_objectAcceleration(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE,
-                                     self._site, out, 0)
-        return np.concatenate((out[3:] + self.model.opt.gravity, out[:3]))
+        p, r = self.sensor_pose()
+        return p, rotation.from_matrix(r)
 
     def setpoint_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Integrated Cartesian setpoint of S: position (3,) m, quaternion w, x, y, z."""
         return self._p_d.copy(), self._q_d.copy()
-
-    def flange_wrench(self) -> np.ndarray:
-        s = self.data.sensordata
-        return -np.concatenate((s[self._adr_f:self._adr_f + 3], s[self._adr_t:self._adr_t + 3]))
-
-    def mockup_com_world(self) -> np.ndarray:
-        return self.data.xipos[self._body].copy()
-
-    def contact_wrench_world(self) -> np.ndarray:
-        m, d = self.model, self.data
-        com = d.xipos[self._body]
-        total = np.zeros(6)
-        buf = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if c.efc_address < 0:
-                continue
-            if c.geom2 == self._geom:
-                sign = 1.0                 # mj_contactForce: force of geom1 on geom2
-            elif c.geom1 == self._geom:
-                sign = -1.0
-            else:
-                continue
-            mujoco.mj_contactForce(m, d, i, buf)
-            frame = c.frame.reshape(3, 3)
-            f = sign * (frame.T @ buf[:3])
-            total[:3] += f
-            total[3:] += rotation.cross(c.pos - com, f) + sign * (frame.T @ buf[3:])
-        return total
-
-    def contact_penetration(self) -> tuple[float, int]:
-        """Mean penetration (m) of the active mock-up contacts and their number."""
-        d = self.data
-        depth = [-d.contact[i].dist for i in range(d.ncon) if d.contact[i].efc_address >= 0]
-        return (float(np.mean(depth)) if depth else 0.0), len(depth)

@@ -31,12 +31,11 @@ Command path, one control period T (``step``):
   5. Multibody physics, semi-implicit Euler (v += h·a, q += h·v) in both back-ends:
      * ``mujoco``: MJCF from ``arm_description`` (integrator Euler, the motor torques as
        ``qfrc_applied``, rotor inertia as joint armature), the same wall as CarrierPlant
-       (plane x = contact_position, normal −x, frictionless, solref converted from K, D
-       [N/m, N·s/m] per unit of the row's diagonal inverse inertia, 4 corner contacts of a
-       face-on box share K, D; solimp d = 1e-4 keeps MuJoCo's spurious contact added
-       mass 4·d/((1−d)·Â) at 0.1 kg, with 1e-3 it was 1 kg and showed as a 4 N
-       difference to the penalty model when the mock-up decelerates in contact), MuJoCo
-       force/torque sensors at the S site.
+       (plane x = contact_position, normal −x, frictionless, solref from K, D [N/m, N·s/m]
+       by ``mujoco_mockup``: 4 corner contacts of a face-on box share K, D; solimp
+       d = 1e-4 keeps MuJoCo's spurious contact added mass 4·d/((1−d)·Â) at 0.1 kg,
+       with 1e-3 it was 1 kg and showed as a 4 N difference to the penalty model when
+       the mock-up decelerates in contact), MuJoCo force/torque sensors at the S site.
      * ``pinocchio``: ABA (with armature and the contact/external wrenches as external
        forces on link 6), a penalty contact: each box corner past the wall gets
        f = max(0, K/4·p + D/4·ṗ) along −x, applied midway between the corner and the wall
@@ -68,13 +67,13 @@ import pinocchio as pin
 from oossim_ros.blocks import rotation
 from oossim_ros.blocks.robot.arm.description import FLANGE_DOWN, GRAVITY, ArmDescription
 from oossim_ros.blocks.robot.arm.dc_motor import DCMotorBank, LatencyFifo, MotorParams, design_gains, kr120_motor_params
+from oossim_ros.blocks.robot.mujoco_mockup import FACE_CONTACTS, MujocoMockup
 from oossim_ros.blocks.robot.plant import Payload, Plant
 from oossim_ros.blocks.robot.plant import check_number as _number
 from oossim_ros.blocks.robot.plant import check_inertia as _inertia
 from oossim_ros.blocks.robot.plant import check_vector as _vector
 
 CONTACT_IMPEDANCE = 1e-4         # constant solimp d of the MuJoCo wall contact (see below)
-FACE_CONTACTS = 4                # corner contacts of a face-on box against the plane
 ANGULAR_SCALE = 1.0              # m, angular rows of the IK Jacobian/error
 LIMIT_KEYS = ('workspace', 'joint_position', 'joint_velocity', 'singularity')
 BACKENDS = ('mujoco', 'pinocchio')
@@ -144,29 +143,17 @@ class _Physics:
     def forward(self, tau: np.ndarray) -> None: ...
 
 
-class _MujocoPhysics(_Physics):
+class _MujocoPhysics(MujocoMockup, _Physics):
+    """Outputs and wall calibration: ``mujoco_mockup``."""
+
     def __init__(self, desc: ArmDescription, h: float, armature: np.ndarray, wall_x: float,
                  wall_on: bool, stiffness: float, damping: float):
         xml = desc.mjcf(timestep=h, armature=armature, wall_x=wall_x, wall_on=wall_on,
                         solimp=CONTACT_IMPEDANCE)
-        self.model = m = mujoco.MjModel.from_xml_string(xml)
-        self.data = mujoco.MjData(m)
-        self._body = m.body('mockup').id
-        self._geom = m.geom('mockup_box').id
-        self._site = m.site('ft_sensor').id
-        self._adr_f = int(m.sensor_adr[m.sensor('ft_force').id])
-        self._adr_t = int(m.sensor_adr[m.sensor('ft_torque').id])
-        # direct solref is per unit of the row's diagonal inverse inertia (efc_diagApprox =
-        # body_invweight0 of the mock-up): see carrier_plant for the derivation
-        a_hat = float(m.body_invweight0[self._body, 0])
-        self._solref_scale = (1.0 - CONTACT_IMPEDANCE) * a_hat / FACE_CONTACTS
-        self._wall = m.geom('wall').id
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(self.model)
+        self._bind_mockup(CONTACT_IMPEDANCE)
         self.set_contact(stiffness, damping)
-
-    def set_contact(self, stiffness: float, damping: float) -> None:
-        solref = (-stiffness * self._solref_scale, -damping * self._solref_scale)
-        self.model.geom_solref[self._wall] = solref
-        self.model.geom_solref[self._geom] = solref
 
     @property
     def q(self) -> np.ndarray:
@@ -191,56 +178,6 @@ class _MujocoPhysics(_Physics):
 
     def set_external_wrench(self, w: np.ndarray) -> None:
         self.data.xfrc_applied[self._body] = w
-
-    # outputs
-    def sensor_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        d = self.data
-        return d.site_xpos[self._site].copy(), d.site_xmat[self._site].reshape(3, 3).copy()
-
-    def tcp_twist(self) -> np.ndarray:
-        out = np.empty(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site,
-                                 out, 0)
-        return np.concatenate((out[3:], out[:3]))
-
-    def tcp_acceleration(self) -> np.ndarray:
-        out = np.empty(6)
-        mujoco.mj_objectAcceleration(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE,
-                                     self._site, out, 0)
-        return np.concatenate((out[3:] + self.model.opt.gravity, out[:3]))
-
-    def flange_wrench(self) -> np.ndarray:
-        s = self.data.sensordata        # parent (flange) on the mock-up; we report the reverse
-        return -np.concatenate((s[self._adr_f:self._adr_f + 3], s[self._adr_t:self._adr_t + 3]))
-
-    def mockup_com_world(self) -> np.ndarray:
-        return self.data.xipos[self._body].copy()
-
-    def contact_wrench_world(self) -> np.ndarray:
-        m, d = self.model, self.data
-        com = d.xipos[self._body]
-        total, buf = np.zeros(6), np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if c.efc_address < 0:
-                continue
-            if c.geom2 == self._geom:
-                sign = 1.0                 # mj_contactForce: force of geom1 on geom2
-            elif c.geom1 == self._geom:
-                sign = -1.0
-            else:
-                continue
-            mujoco.mj_contactForce(m, d, i, buf)
-            frame = c.frame.reshape(3, 3)
-            f = sign * (frame.T @ buf[:3])
-            total[:3] += f
-            total[3:] += rotation.cross(c.pos - com, f) + sign * (frame.T @ buf[3:])
-        return total
-
-    def contact_penetration(self) -> tuple[float, int]:
-        d = self.data
-        depth = [-d.contact[i].dist for i in range(d.ncon) if d.contact[i].efc_address >= 0]
-        return (float(np.mean(depth)) if depth else 0.0), len(depth)
 
 
 class _PinocchioPhysics(_Physics):
