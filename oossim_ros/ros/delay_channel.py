@@ -10,9 +10,6 @@ delay is the configured one whenever that is larger."""
 import statistics
 from collections import deque
 
-from geometry_msgs.msg import TwistStamped, WrenchStamped
-from oossim_interfaces.msg import DelayRecord, PlantRecord
-
 from oossim_ros.wire import cdr, topics
 from oossim_ros.blocks.delay.delay_line import path_model
 from oossim_ros.ros import messages
@@ -30,22 +27,10 @@ class DelayChannelNode(StepNode):
         self.command = path_model(p, '', p['seed'])
         self.measurement = path_model(p, 'measurement_', p['seed'] + 1) \
             if p['measurement_path'] else None
-        self.pub = self.output(topics.DELAY_TWIST, TwistStamped)
-        self.record_pub = self.output(topics.DELAY_RECORD, DelayRecord)
-        self.add_input(topics.SAT_TWIST, TwistStamped, topics.FRAME_WORLD)
-        if self.measurement is not None:
-            # runs a half step ahead of the command path: the satellite needs the
-            # wrench of step k before it can publish its twist of step k
-            self.wrench_pub = self.output(topics.DELAY_WRENCH, WrenchStamped)
-            self.add_input(topics.FT_WRENCH, WrenchStamped, topics.FRAME_WORLD,
-                           group='measurement',
-                           compute=self.compute_measurement)
         self.realtime = p['timing'] == 'realtime'
         self._ages: deque[int] = deque(maxlen=LAG_WINDOW)
         self.lag = 0                       # samples of transport lag taken off µ
-        if self.realtime:
-            self.create_subscription(PlantRecord, topics.PLANT_RECORD.name, self._on_plant,
-                                     self.input_qos(topics.PLANT_RECORD), raw=True)
+        self.wire(side={topics.PLANT_RECORD: self._on_plant})
 
     def _on_plant(self, data: bytes) -> None:
         """The age of the command the plant applied, in steps: 1 is on time (the command
@@ -74,7 +59,7 @@ class DelayChannelNode(StepNode):
 
     def compute_measurement(self, stamp, values):
         out = self.measurement.push(values[topics.FT_WRENCH.name], self._step(stamp))
-        return [(self.wrench_pub, messages.wrench_msg(out, stamp, topics.FRAME_WORLD))]
+        return [(self.pubs[topics.DELAY_WRENCH], messages.wrench_msg(out, stamp, topics.FRAME_WORLD))]
 
     def compute(self, stamp, values):
         out = self.command.push(values[topics.SAT_TWIST.name], self._step(stamp), self.lag)
@@ -85,8 +70,8 @@ class DelayChannelNode(StepNode):
         if m is not None:
             self.counters.update(measurement_lost=m.lost, measurement_held=m.held,
                                  measurement_reordered=m.reordered)
-        return [(self.pub, messages.twist_msg(out, stamp, topics.FRAME_WORLD)),
-                (self.record_pub, cdr.encode_stamped(stamp, topics.FRAME_WORLD, [
+        return [(self.pubs[topics.DELAY_TWIST], messages.twist_msg(out, stamp, topics.FRAME_WORLD)),
+                (self.pubs[topics.DELAY_RECORD], cdr.encode_stamped(stamp, topics.FRAME_WORLD, [
                     c.last_mu * T, c.last_delay * T,
                     (m.last_delay * T) if m is not None else 0.0, self.lag * T]))]
 

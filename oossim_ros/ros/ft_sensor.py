@@ -3,7 +3,6 @@ range/saturation, quantisation, output rate; ~/tare removes the bias) -> contact
 on the mock-up (payload weight and inertia removed, seeded noise added)."""
 
 import numpy as np
-from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from std_srvs.srv import Trigger
 
 from oossim_ros.blocks import rotation
@@ -30,12 +29,7 @@ class FtSensorNode(StepNode):
                                     resolution_force=p['resolution_force'],
                                     resolution_torque=p['resolution_torque'],
                                     output_decimation=p['output_decimation'])
-        self.pub = self.output(topics.FT_WRENCH, WrenchStamped)
-        self.add_input(topics.TCP_POSE, PoseStamped, topics.FRAME_WORLD,
-                       messages.pose_quaternion)
-        self.add_input(topics.TCP_TWIST, TwistStamped, topics.FRAME_WORLD)
-        self.add_input(topics.TCP_ACCEL, AccelStamped, topics.FRAME_WORLD)
-        self.add_input(topics.FT_RAW, WrenchStamped, topics.FRAME_SENSOR)
+        self.wire()
         self.create_service(Trigger, '~/tare', self._on_tare)
 
     def _on_tare(self, _request, response):
@@ -63,7 +57,7 @@ class FtSensorNode(StepNode):
         st = self.sensor.tare_status
         self.counters['tare_done'] = int(st.state == 'done')
         wrench = self.model.contact_wrench(measured, R, twist, accel)
-        return [(self.pub, messages.wrench_msg(wrench, stamp, topics.FRAME_WORLD))]
+        return [(self.pubs[topics.FT_WRENCH], messages.wrench_msg(wrench, stamp, topics.FRAME_WORLD))]
 
 
 def main():

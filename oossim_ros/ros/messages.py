@@ -4,18 +4,21 @@ the hot path. Input validity checks."""
 
 from __future__ import annotations
 
+import importlib
 from typing import Sequence
 
 import numpy as np
-from geometry_msgs.msg import (AccelStamped, PoseStamped, TwistStamped, Vector3Stamped,
-                               WrenchStamped)
 
-from oossim_ros.wire import cdr
+from oossim_ros.wire import cdr, topics
 
 MAX_ABS = 1e6   # larger magnitudes (N, m/s, m, ...) are absurd in every field of the graph
-# float64 fields of each stamped input type, in message order
-FIELD_COUNT = {WrenchStamped: 6, TwistStamped: 6, AccelStamped: 6, Vector3Stamped: 3,
-               PoseStamped: 7}
+
+
+def message_class(type_name: str):
+    """The rclpy message class of a ROS type name ``pkg/msg/Type`` (or ``pkg/Type``)."""
+    parts = type_name.split('/')
+    pkg, name = parts[0], parts[-1]
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
 def valid(vec: np.ndarray) -> bool:
@@ -24,9 +27,9 @@ def valid(vec: np.ndarray) -> bool:
     return bool(np.abs(vec).max() < MAX_ABS)
 
 
-def read(data: bytes, msg_type) -> cdr.Stamped:
+def read(data: bytes, type_name: str) -> cdr.Stamped:
     """Stamp, frame_id and fields of a raw stamped message (CdrError if malformed)."""
-    return cdr.decode_stamped(data, FIELD_COUNT[msg_type])
+    return cdr.decode_stamped(data, len(topics.LAYOUTS[type_name]))
 
 
 def read_fields(data: bytes, n: int) -> np.ndarray:

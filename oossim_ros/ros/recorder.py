@@ -5,32 +5,27 @@ The bag also holds the run's parameters (metadata record ``oossim``) and every n
 effective parameters (topic ``oossim/parameters`` and metadata ``oossim_nodes``).
 """
 
-import importlib
 import time
 from pathlib import Path
 
-import yaml
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from oossim_ros import __version__
 
+from oossim_ros import loop
 from oossim_ros.wire import cdr, topics
 from oossim_ros.wire.bag_writer import BagWriter, default_qos
+from oossim_ros.ros.messages import message_class
 from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
-
-
-def message_class(type_name: str):
-    pkg, _, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+from oossim_ros.ros.middleware.startup import MatchedReport
 
 
 # The recorder's reader history: a recorder starved of CPU falls behind the lockstep loop
 # (which never waits for it); a sample overwritten in a full reader history is lost
 # from the bag. 10 s of 1 kHz steps per topic.
 RECORDER_DEPTH = 10000
-MATCHED_PERIOD_S = 0.02    # how often the matched publishers are checked
 
 
 def qos_dict(q: QoSProfile) -> dict:
@@ -51,12 +46,12 @@ class RecorderNode(OossimNode):
             raise ValueError(f"parameter 'recorder.bag_dir' = {p['bag_dir']!r} already exists; "
                              "allowed: a path that does not exist yet")
         wanted = [t.strip() for t in p['topics'].split(',') if t.strip()]
-        by_name = {t.name: t for t in topics.ALL}
+        by_name = {t.name: t for t in loop.ALL}
         unknown = [t for t in wanted if t not in by_name]
         if unknown:
             raise ValueError(f"parameter 'recorder.topics' names unknown topic {unknown[0]!r}; "
                              f"allowed: {', '.join(by_name)}")
-        chosen = [by_name[t] for t in wanted] if wanted else list(topics.ALL)
+        chosen = [by_name[t] for t in wanted] if wanted else list(loop.ALL)
         self.writer = BagWriter(p['bag_dir'], flush_interval_s=p['flush_interval'])
         run_params = ''
         if p['run_parameters_file']:
@@ -66,7 +61,7 @@ class RecorderNode(OossimNode):
             'run_parameters': run_params, 'created_unix_ns': str(time.time_ns())})
         self.node_parameters: list[str] = []
         self._subs: dict[str, object] = {}     # relative topic name -> subscription
-        per_step = {x.name for x in topics.PER_STEP} | {topics.DELAY_WRENCH.name}
+        per_step = {x.name for x in loop.ANY_STEP}
         self._last_stamp: dict[int, int] = {}  # per-step channel -> newest stamp recorded
         for t in chosen:
             resolved = self.resolve_topic_name(t.name)
@@ -85,19 +80,10 @@ class RecorderNode(OossimNode):
         self.counters.update(messages=0, repeats_dropped=0)
         self.drains_until_quiet = True
         self.get_logger().info(f"recording {len(chosen)} topics into {p['bag_dir']}")
-        self._matched_pub = self.create_publisher(String, topics.RECORDER_MATCHED.name,
-                                                  qos_for(topics.RECORDER_MATCHED))
-        self._matched: dict[str, int] | None = None
-        self.create_timer(MATCHED_PERIOD_S, self._report_matched)
+        # recorder/matched, which the plant waits for before step 0 (middleware.startup)
+        self._matched_report = MatchedReport(self, self._subs, qos_for(topics.RECORDER_MATCHED))
         # chunks also reach the disk while no message arrives
         self.create_timer(p['flush_interval'], self.writer.flush)
-
-    def _report_matched(self):
-        """Publish the matched publishers per topic when they change."""
-        matched = {name: sub.get_publisher_count() for name, sub in self._subs.items()}
-        if matched != self._matched:
-            self._matched = matched
-            self._matched_pub.publish(String(data=yaml.safe_dump(matched)))
 
     def _write(self, channel: int, data: bytes) -> None:
         now = time.time_ns()

@@ -11,12 +11,10 @@ import time
 import numpy as np
 import yaml
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
-from oossim_interfaces.msg import PlantRecord
-from rosgraph_msgs.msg import Clock
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from std_msgs.msg import String
 
+from oossim_ros import loop
 from oossim_ros.wire import cdr, topics
 
 from oossim_ros.blocks import rotation
@@ -29,7 +27,7 @@ from oossim_ros.blocks.twist_transport import com_to_sensor
 from oossim_ros.ros import messages
 from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
 
-_TOPICS = {t.name: t for t in topics.ALL}
+_TOPICS = {t.name: t for t in loop.ALL}
 PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup_size',
               'contact_enabled', 'contact_position', 'contact_stiffness', 'contact_damping',
               'initial_position', 'initial_orientation')
@@ -67,16 +65,14 @@ class RobotPlantNode(OossimNode):
             self, initial_command=initial)
         self.counters = self.stepper.counters
         self._sent: dict[int, list] = {}       # state -> its messages, until it is answered
-        self.status_pub = self.create_publisher(DiagnosticStatus, topics.ROBOT_STATUS.name,
-                                                writer_qos(topics.ROBOT_STATUS))
-        pubs = {}
-        for t, typ in ((topics.CLOCK, Clock), (topics.PLANT_RECORD, PlantRecord),
-                       (topics.TCP_POSE, PoseStamped), (topics.TCP_TWIST, TwistStamped),
-                       (topics.TCP_ACCEL, AccelStamped), (topics.FT_RAW, WrenchStamped)):
-            pubs[t.name] = self.create_publisher(typ, t.name, writer_qos(t))
-        self.pubs = pubs
-        self.create_subscription(TwistStamped, topics.TDPA_TWIST.name, self._on_command,
-                                 self.input_qos(topics.TDPA_TWIST), raw=True)
+        self.pubs = {port.topic.name: self.create_publisher(
+            messages.message_class(port.topic.type), port.topic.name, writer_qos(port.topic))
+            for port in loop.outputs(loop.PLANT, p)}
+        self.status_pub = self.pubs.pop(topics.ROBOT_STATUS.name)
+        (command,) = loop.inputs(loop.PLANT, p)
+        self._command_type = command.topic.type
+        self.create_subscription(messages.message_class(command.topic.type), command.topic.name,
+                                 self._on_command, self.input_qos(command.topic), raw=True)
         self._wait_for = [n.strip() for n in p['wait_for_nodes'].split(',') if n.strip()]
         self._recorder_matched: dict[str, int] | None = None
         self.create_subscription(String, topics.RECORDER_MATCHED.name,
@@ -94,7 +90,7 @@ class RobotPlantNode(OossimNode):
         if not self._wait_for:
             return True
         if not all(self.count_publishers(t.name) > 0 and self.count_subscribers(t.name) >= n
-                   for t, n in topics.LOOP_CONSUMERS.items()):
+                   for t, n in loop.consumers().items()):
             return False
         if 'recorder' not in self._wait_for:
             return True
@@ -236,7 +232,7 @@ class RobotPlantNode(OossimNode):
 
     def _on_command(self, data: bytes):
         try:
-            msg = messages.read(data, TwistStamped)
+            msg = messages.read(data, self._command_type)
         except cdr.CdrError:
             self.count('rejected_malformed')
             return

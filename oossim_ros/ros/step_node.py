@@ -8,6 +8,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from oossim_ros import loop
 from oossim_ros.wire import cdr, topics
 from oossim_ros.wire.stamp_sync import REMEMBERED, StampSync
 from oossim_ros.ros import messages
@@ -26,27 +27,44 @@ class _Group:
 
 
 class StepNode(OossimNode):
-    """Subclasses call ``add_input`` for each input and implement ``compute`` (or pass
-    their own compute per input group)."""
+    """A block of ``loop.BLOCKS``: ``wire()`` creates its ports; subclasses implement
+    ``compute`` (group 'step') and ``compute_<group>`` for any other input group."""
 
     def __init__(self, name: str):
         super().__init__(name)
+        self.block = name
         self._groups: dict[str, _Group] = {}
+        self.pubs: dict[topics.Topic, Any] = {}
 
-    def add_input(self, topic: topics.Topic, msg_type, frame: str,
-                  convert: Callable[[np.ndarray], Any] | None = None, group: str = 'step',
-                  compute: Callable[[int, dict[str, Any]], Outputs] | None = None) -> None:
-        """Subscribe (raw CDR) to a stamped ``msg_type``; ``convert`` maps its float64
-        fields to the value ``compute`` gets (default: the fields as they are)."""
-        g = self._groups.setdefault(group, _Group(compute or self.compute))
+    def wire(self, side: dict[topics.Topic, Callable[[bytes], None]] | None = None) -> None:
+        """Publishers of the block's output ports and stamp-matched subscriptions of its
+        step inputs, as ``loop.BLOCKS`` has them for this node's parameters; ``side``:
+        the raw-message handler of each input outside the step groups."""
+        for port in loop.outputs(self.block, self.p):
+            self.pubs[port.topic] = self.output(port.topic)
+        for port in loop.inputs(self.block, self.p):
+            if port.group:
+                self.add_input(port)
+            else:
+                self.create_subscription(messages.message_class(port.topic.type),
+                                         port.topic.name, (side or {})[port.topic],
+                                         self.input_qos(port.topic), raw=True)
+
+    def add_input(self, port: loop.Port) -> None:
+        """Subscribe (raw CDR) to the port's stamped topic; its float64 fields (a pose's
+        attitude for ``value='attitude'``) go to the group's compute."""
+        compute = self.compute if port.group == 'step' else getattr(self, f'compute_{port.group}')
+        g = self._groups.setdefault(port.group, _Group(compute))
+        topic, frame = port.topic, port.frame
+        convert = messages.pose_quaternion if port.value == 'attitude' else None
         slot = topic.name
         period_ns = self.period_ns
         g.slots.append(slot)
         g.sync = StampSync(tuple(g.slots))
 
-        def on_message(data: bytes, slot=slot, g=g):
+        def on_message(data: bytes, slot=slot, g=g, main=port.group == 'step'):
             try:
-                msg = messages.read(data, msg_type)
+                msg = messages.read(data, topic.type)
             except cdr.CdrError:
                 self.count(f'rejected_malformed:{slot}')
                 return
@@ -72,18 +90,21 @@ class StepNode(OossimNode):
                     out = g.cache[stamp] = g.compute(stamp, values)
                     if len(g.cache) > REMEMBERED:
                         del g.cache[next(iter(g.cache))]
-                    self.maybe_publish_diagnostics(stamp)
+                    if main:   # counters snapshot on the main group's steps only (the
+                        #           others run ahead of it by a race-dependent amount)
+                        self.maybe_publish_diagnostics(stamp)
                 else:                   # the step was re-sent: answer it from cache, once
                     self.count('duplicates')
                     out = g.cache.get(stamp, ())
                 for pub, msg in out:
                     pub.publish(msg)
 
-        self.create_subscription(msg_type, topic.name, on_message, self.input_qos(topic),
-                                 raw=True)
+        self.create_subscription(messages.message_class(topic.type), topic.name, on_message,
+                                 self.input_qos(topic), raw=True)
 
-    def output(self, topic: topics.Topic, msg_type):
-        return self.create_publisher(msg_type, topic.name, writer_qos(topic))
+    def output(self, topic: topics.Topic):
+        return self.create_publisher(messages.message_class(topic.type), topic.name,
+                                     writer_qos(topic))
 
     def compute(self, stamp_ns: int, values: dict[str, Any]) -> Outputs:
         raise NotImplementedError

@@ -4,8 +4,6 @@ Also observes the whole channel (delay + controller + robot) with the mock-up's 
 COM twist; ``observer: channel`` lets the controller remove that deficit too."""
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-from oossim_interfaces.msg import TdpaRecord
 
 from oossim_ros.wire import cdr, topics
 
@@ -26,14 +24,7 @@ class TdpaNode(StepNode):
                                       p['correction_rate'], p['channel_force_min'],
                                       p['correction_angular_rate'])
         self.com = np.asarray(p['mockup_com'], float)
-        self.cmd_pub = self.output(topics.TDPA_TWIST, TwistStamped)
-        self.record_pub = self.output(topics.TDPA_RECORD, TdpaRecord)
-        self.add_input(topics.FT_WRENCH, WrenchStamped, topics.FRAME_WORLD)
-        self.add_input(topics.SAT_TWIST, TwistStamped, topics.FRAME_WORLD)
-        self.add_input(topics.DELAY_TWIST, TwistStamped, topics.FRAME_WORLD)
-        self.add_input(topics.TCP_POSE, PoseStamped, topics.FRAME_WORLD,
-                       messages.pose_quaternion)
-        self.add_input(topics.TCP_TWIST, TwistStamped, topics.FRAME_WORLD)
+        self.wire()
 
     def apply_live(self, changes, step):
         fade = int(round(self.p['switch_fade'] / self.p['control_period']))
@@ -45,8 +36,8 @@ class TdpaNode(StepNode):
         out = self.pc.step(values[topics.FT_WRENCH.name], values[topics.SAT_TWIST.name],
                            values[topics.DELAY_TWIST.name], measured)
         self.counters['beta_saturations'] = self.pc.saturations
-        return [(self.cmd_pub, messages.twist_msg(out.command, stamp, topics.FRAME_WORLD)),
-                (self.record_pub, cdr.encode_stamped(stamp, topics.FRAME_WORLD, [
+        return [(self.pubs[topics.TDPA_TWIST], messages.twist_msg(out.command, stamp, topics.FRAME_WORLD)),
+                (self.pubs[topics.TDPA_RECORD], cdr.encode_stamped(stamp, topics.FRAME_WORLD, [
                     out.observed, out.dissipated, out.passivity, out.channel, out.plant,
                     *out.beta.tolist()]))]
 

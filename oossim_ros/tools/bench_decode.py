@@ -41,6 +41,7 @@ import numpy as np
 
 from oossim_ros import __version__
 
+from oossim_ros.ros.messages import message_class
 from oossim_ros.wire import topics
 
 GOAL_S = 30.0
@@ -59,13 +60,6 @@ PARAM_NODES = ('recorder',) + DIAG_NODES
 _SEC, _NSEC = 1_234_567_890, 987_654_321   # stamp sentinels
 _ARRAY = re.compile(r'double\[(\d+)\]')
 _PATH = re.compile(r'([A-Za-z_]\w*)(?:\[(\d+)\])?')
-
-
-def message_class(type_name: str):
-    """The rclpy class of ``pkg/msg/Type`` (or ``pkg/Type``)."""
-    parts = type_name.split('/')
-    pkg, name = parts[0], parts[-1]
-    return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
 def _float_paths(cls, prefix: str = '') -> list[str]:
