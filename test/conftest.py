@@ -9,22 +9,22 @@ from pathlib import Path
 
 import pytest
 
+from oossim_ros.ros.middleware.domain_ids import domain_for_test
+
 ROOT = Path(__file__).resolve().parents[1]
 _domains = itertools.count()
 
 
 def next_domain_id() -> int:
-    """A ROS_DOMAIN_ID of its own for every run: 215-232 (run_sim.sh picks 1-99 by
-    default), pid-based so that parallel test sessions differ. Domains 102-214 put Fast
-    DDS's ports (7400 + 250·d + …) inside Linux's ephemeral range 32768-60999, where any
-    socket may already hold them (the ROS 2 documentation's warning)."""
-    return 215 + (os.getpid() * 7 + next(_domains)) % 18
+    """A ROS_DOMAIN_ID of its own for every run (215-232, middleware.domain_ids), pid-based
+    so that parallel test sessions differ."""
+    return domain_for_test(os.getpid() * 7 + next(_domains))
 
 
 def start_graph(args, env) -> subprocess.Popen:
     """scripts/run_sim.sh ARGS in a process group of its own, which its nodes share. Not a
-    session of its own: with one the parallel SDR runs lost recorded messages every time
-    (likely the scheduler's per-session autogroup starving the recorders)."""
+    session of its own: that lost recorded messages in parallel runs (likely the
+    scheduler's per-session autogroup starving the recorders)."""
     return subprocess.Popen(['bash', str(ROOT / 'scripts' / 'run_sim.sh'), *map(str, args)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
                             process_group=0)

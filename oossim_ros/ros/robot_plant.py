@@ -9,10 +9,7 @@ graph being complete.
 import time
 
 import numpy as np
-import yaml
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
-from std_msgs.msg import String
 
 from oossim_ros import loop
 from oossim_ros.wire import cdr, topics
@@ -26,6 +23,7 @@ from oossim_ros.blocks.robot.safety import SafetyLimits
 from oossim_ros.blocks.twist_transport import com_to_sensor
 from oossim_ros.ros import messages
 from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
+from oossim_ros.ros.middleware.startup import SETTLE_S, StartupGate
 
 _TOPICS = {t.name: t for t in loop.ALL}
 PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup_size',
@@ -73,78 +71,34 @@ class RobotPlantNode(OossimNode):
         self._command_type = command.topic.type
         self.create_subscription(messages.message_class(command.topic.type), command.topic.name,
                                  self._on_command, self.input_qos(command.topic), raw=True)
-        self._wait_for = [n.strip() for n in p['wait_for_nodes'].split(',') if n.strip()]
-        self._recorder_matched: dict[str, int] | None = None
-        self.create_subscription(String, topics.RECORDER_MATCHED.name,
-                                 self._on_recorder_matched, qos_for(topics.RECORDER_MATCHED))
+        self._gate = StartupGate(      # step 0 once the graph is matched (middleware.startup)
+            self, [n.strip() for n in p['wait_for_nodes'].split(',') if n.strip()], _TOPICS,
+            loop.consumers(), qos_for(topics.RECORDER_MATCHED))
         self._startup_deadline = time.monotonic() + p['startup_timeout']
         self._ready_since = None
         self._next_wait_log = time.monotonic() + 1.0
         self._timer = self.create_timer(0.01, self._on_startup_tick)
 
     # --- start-up -----------------------------------------------------------------
-    def _graph_ready(self) -> bool:
-        names = set(self.get_node_names())
-        if any(n not in names for n in self._wait_for):
-            return False
-        if not self._wait_for:
-            return True
-        if not all(self.count_publishers(t.name) > 0 and self.count_subscribers(t.name) >= n
-                   for t, n in loop.consumers().items()):
-            return False
-        if 'recorder' not in self._wait_for:
-            return True
-        # the recorder takes no part in lockstep: a writer it has not matched yet would
-        # leave the first steps out of the bag (seen under load: 400-500 steps)
-        return self._recorder_matched is not None and not self._recorder_unmatched()
-
-    def _recorder_unmatched(self) -> list[str]:
-        """Topics with a writer the recorder could match (its type; reliable; and
-        transient_local for a latched topic) that it has not matched yet."""
-        out = []
-        for name, n in (self._recorder_matched or {}).items():
-            topic = _TOPICS.get(name)
-            if topic is None:
-                continue
-            matchable = sum(i.topic_type == topic.type
-                            and i.qos_profile.reliability == ReliabilityPolicy.RELIABLE
-                            and (not topic.latched or i.qos_profile.durability ==
-                                 DurabilityPolicy.TRANSIENT_LOCAL)
-                            for i in self.get_publishers_info_by_topic(name))
-            if n < matchable:
-                out.append(name)
-        return sorted(out)
-
-    def _on_recorder_matched(self, msg: String):
-        self._recorder_matched = yaml.safe_load(msg.data) or {}
-
-    def _waiting_for(self) -> str:
-        missing = sorted(set(self._wait_for) - set(self.get_node_names()))
-        if missing:
-            return f"nodes {', '.join(missing)}"
-        if self._recorder_matched is None and 'recorder' in self._wait_for:
-            return 'the recorder'
-        return f"the recorder to match {', '.join(self._recorder_unmatched()) or 'the loop'}"
-
     def _on_startup_tick(self):
         now = time.monotonic()
         if self.finished:
             return
-        if not self._graph_ready():
+        if not self._gate.ready():
             self._ready_since = None
             if now > self._startup_deadline:
                 self.get_logger().error(f'graph incomplete after startup_timeout '
                                         f"({self.p['startup_timeout']:g} s): still waiting for "
-                                        f'{self._waiting_for()}')
+                                        f'{self._gate.waiting_for()}')
                 self._timer.cancel()
                 self.exit_code, self.finished = 3, True
             elif now >= self._next_wait_log:
-                self.get_logger().info(f'waiting for {self._waiting_for()}')
+                self.get_logger().info(f'waiting for {self._gate.waiting_for()}')
                 self._next_wait_log = now + 2.0
             return
         if self._ready_since is None:
             self._ready_since = now
-        if now - self._ready_since < 0.3:     # let endpoint matching settle
+        if now - self._ready_since < SETTLE_S:     # let endpoint matching settle
             return
         self._timer.cancel()
         self.working = True

@@ -8,7 +8,6 @@ import os
 import signal
 import sys
 import time
-from pathlib import Path
 from typing import Any, Callable
 
 import rclpy
@@ -16,8 +15,6 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.duration import Duration
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -30,7 +27,11 @@ from oossim_ros.wire import topics
 from oossim_ros.config.schema import (BOOL, DOUBLE, DOUBLE_ARRAY, GRAPH_NAMES, INT, NODE_PARAMETERS,
                           ParameterError, known_anywhere, resolved_input_depth)
 from oossim_ros.config.run_config import ros_args_sections
-from oossim_ros.ros.middleware.exit_timer import arm_exit
+from oossim_ros.ros.middleware.acks import wait_acked
+from oossim_ros.ros.middleware.fastdds_profile import (FASTDDS_PROFILE,  # noqa: F401
+                                                       PROFILE_VARIABLES, use_fastdds_profile)
+from oossim_ros.ros.middleware.qos_events import NoDefaultEventHandlers
+from oossim_ros.ros.middleware.teardown import release
 
 # Lockstep loses a step if a message is lost: reliable, with room for bursts (depth 1000
 # measured no faster or safer than 100 for the loop's own readers).
@@ -85,22 +86,9 @@ def _as_given(spec, value):
     return value
 
 
-class OossimNode(Node):
-    """Base node: declares and validates its table in parameters.NODE_PARAMETERS.
-
-    Its publishers and subscriptions have no QoS event handlers (rclpy gives each two by
-    default, incompatible QoS and type warnings): with the EventsExecutor they meet
-    rmw_fastrtps' AB-BA lock between the reader and the event mutex (ros2/rmw_fastrtps#890,
-    fixed upstream after Jazzy), and they cost a wake-up per graph change."""
-
-    def create_publisher(self, *args, **kwargs):
-        kwargs.setdefault('event_callbacks', PublisherEventCallbacks(use_default_callbacks=False))
-        return super().create_publisher(*args, **kwargs)
-
-    def create_subscription(self, *args, **kwargs):
-        kwargs.setdefault('event_callbacks',
-                          SubscriptionEventCallbacks(use_default_callbacks=False))
-        return super().create_subscription(*args, **kwargs)
+class OossimNode(NoDefaultEventHandlers, Node):
+    """Base node: declares and validates its table in parameters.NODE_PARAMETERS. Its
+    publishers and subscriptions have no default QoS event handlers (middleware.qos_events)."""
 
     def __init__(self, name: str):
         super().__init__(name, automatically_declare_parameters_from_overrides=False)
@@ -271,7 +259,7 @@ def _drain(ex, seconds: float = 0.2) -> None:
 
 
 # A recorder stopped together with the graph (Ctrl-C in every terminal) still has a
-# backlog the writers re-send while they wait for its acknowledgements (ACK_TIMEOUT_S):
+# backlog the writers re-send while they wait for its acknowledgements (middleware.acks):
 # it keeps taking messages until none came for QUIET_S, at most DRAIN_LIMIT_S.
 QUIET_S, DRAIN_LIMIT_S = 0.5, 6.0
 
@@ -289,45 +277,6 @@ def _drain_until_quiet(ex, nodes: list[OossimNode]) -> None:
             last, quiet_since = now_count, time.monotonic()
         elif time.monotonic() - quiet_since >= QUIET_S:
             return
-
-
-# Fast DDS profile with a 50 ms writer heartbeat (see the file); Fast DDS reads it when
-# the first participant is created.
-FASTDDS_PROFILE = Path(__file__).parent / 'middleware' / 'fastdds_profile.xml'
-PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
-
-
-def use_fastdds_profile() -> None:
-    """Point Fast DDS at the package's profile unless the user named one."""
-    if not any(os.environ.get(v) for v in PROFILE_VARIABLES):
-        os.environ[PROFILE_VARIABLES[0]] = str(FASTDDS_PROFILE)
-
-
-# At exit: a sample a reader missed is re-sent after the writer's next heartbeat (50 ms
-# with the profile, 3 s without). Normally all is acknowledged within ~0.06 s.
-ACK_TIMEOUT_S = 2.0
-
-
-def _wait_acked(nodes: list[OossimNode], seconds: float = ACK_TIMEOUT_S) -> None:
-    """Until every reliable subscriber acknowledged what the nodes published (their last
-    samples and final diagnostics must reach the recorder before this process exits), at
-    most ``seconds``; a warning if some were not."""
-    end = time.monotonic() + seconds
-    for node in nodes:
-        for pub in node.publishers:
-            left = end - time.monotonic()
-            if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
-                print(f'[{nodes[-1].get_name()}] warning: {pub.topic_name} not acknowledged '
-                      f'by every subscriber within {seconds:g} s; the bag may lack its last '
-                      'samples', file=sys.stderr, flush=True)
-                return
-
-
-# Releasing the middleware after the work is done: rcl_node_fini can deadlock in Fast DDS
-# with the GIL held (seen ~1 run in 80 with 4 runs in parallel, either executor, and once
-# in a CI run). Past this time a libc timer ends the process with the run's status; the
-# stacks go to stderr half a second before ("Timeout (0:00:02.5)!").
-TEARDOWN_TIMEOUT_S = 3.0
 
 
 def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> None:
@@ -378,22 +327,11 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
             if len(nodes) > 1:
                 _drain(ex)                     # their last diagnostics reach the first node
             nodes[0].on_shutdown()
-            _wait_acked(nodes)
+            wait_acked(nodes)
             code = next((n.exit_code for n in nodes if n.exit_code), 0)
             if sys.exc_info()[1] is not None:  # the spin loop raised: never exit 0 for it
                 code = 1
-            # armed for the rest of the process, finalizers included; a normal exit is
-            # far quicker (never cancelled: nothing after this point may block)
-            arm_exit(TEARDOWN_TIMEOUT_S, code)
-            faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT_S - 0.5)
-            # the executor lets go of the nodes before they are destroyed: left to the
-            # interpreter's finalizers it deadlocked a node at exit (event_handler
-            # __exit__, ~1 run in 20 under load)
-            for node in nodes:
-                ex.remove_node(node)
-            ex.shutdown()
-            for node in reversed(nodes):
-                node.destroy_node()
+            release(ex, nodes, code)   # bounded exit; the nodes off the executor, destroyed
             del ex
         sys.stdout.flush()
         sys.exit(code)

@@ -4,6 +4,8 @@ Releasing the middleware (rcl_node_fini → Fast DDS participant deletion) can d
 inside C++ with the GIL held, so no Python thread can run to end the process. A POSIX
 timer with ``SIGEV_THREAD`` makes libc start a thread that calls ``_exit(sigev_value)``
 directly: no Python code, no GIL. Linux/glibc only.
+
+Used by ``teardown`` (see there for the hang it bounds and when to delete both).
 """
 
 from __future__ import annotations

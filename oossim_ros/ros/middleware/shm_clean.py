@@ -1,6 +1,13 @@
-"""Remove Fast DDS shared-memory files that a run left behind (a SIGKILLed process cannot
-clean up): files in /dev/shm named fastrtps_* / sem.fastrtps_*, created since the run
-started, that no live process has mapped or open. Used by run_sim.sh after a run."""
+"""Remove Fast DDS shared-memory files that a run left behind: files in /dev/shm named
+fastrtps_* / sem.fastrtps_*, created since the run started, that no live process has
+mapped or open. Used by run_sim.sh after a run.
+
+Works around: a SIGKILLed process cannot remove its SHM segments and port files, and
+Fast DDS reclaims them only if a process that shares them survives, so /dev/shm
+fills up over many runs (eProsima/Fast-DDS#2790).
+Delete when: run_sim.sh can rely on ``fastdds shm clean`` (Fast DDS's own tool, in the
+venv) instead: it removes every unused file, not only this run's.
+"""
 
 from __future__ import annotations
 
