@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, next_domain_id, run_graph
+from oossim_ros import loop
 from oossim_ros.analysis import contacts, energy, fidelity
 from oossim_ros.analysis.bag_data import read_bag
 from oossim_ros.analysis.report import analyze_bag, compare_table, format_table, to_json
@@ -150,7 +151,7 @@ def test_analysis_modules_import_no_ros():
 def test_analysis_modules_name_every_topic_from_topics_py():
     """No graph topic is spelled out in the analysis code: topics.py names them."""
     from oossim_ros.wire import topics
-    names = {t.name.lstrip('/') for t in topics.ALL}
+    names = {t.name.lstrip('/') for t in loop.ALL}
     for name in ('energy', 'contacts', 'fidelity', 'timing', 'report', 'plots', 'sdr'):
         text = (ROOT / 'oossim_ros' / 'analysis' / f'{name}.py').read_text()
         literals = {x.lstrip('/') for x in re.findall(

@@ -25,6 +25,7 @@ from std_msgs.msg import String
 
 from bag_io import read_topics, stamp_ns
 from conftest import ROOT, next_domain_id, run_graph
+from oossim_ros import loop
 from oossim_ros.wire import topics
 from oossim_ros.analysis.bag_data import FIXED_LAYOUT, BagError, read_bag
 from oossim_ros.wire.bag_writer import BagWriter
@@ -193,7 +194,7 @@ def test_fixed_layout_is_topics_layouts_with_the_pose_quaternion_w_first():
             assert cdr == ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw')
         else:
             assert FIXED_LAYOUT[typ] == cdr, typ
-    for t in topics.PER_STEP:     # every per-step topic of the graph has a fixed layout
+    for t in loop.PER_STEP:     # every per-step topic of the graph has a fixed layout
         assert t.type in FIXED_LAYOUT, t
 
 
@@ -599,7 +600,7 @@ def test_benchmark_bag_is_real_cdr_and_reads_back(tmp_path):
     gen = synthesize(tmp_path / 'bench', minutes=0.01, rate=1000, seed=4, flush_steps=100,
                      collect=True)
     exp = gen['expected']
-    assert set(exp) == {'/' + t.name.lstrip('/') for t in topics.PER_STEP}
+    assert set(exp) == {'/' + t.name.lstrip('/') for t in loop.PER_STEP}
     by_topic = {tp.topic: tp for tp in gen['templates']}
     seen = {t: 0 for t in exp}
     with open(next((tmp_path / 'bench').glob('*.mcap')), 'rb') as f:

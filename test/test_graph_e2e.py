@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 import yaml
 
+from oossim_ros import loop
 from oossim_ros.wire import topics
 from bag_io import mcap_metadata, per_step, read_topics, stamp_ns
 
-PER_STEP = ['/' + t.name.lstrip('/') for t in topics.PER_STEP]
+PER_STEP = ['/' + t.name.lstrip('/') for t in loop.PER_STEP]
 STEPS = 800   # 0.8 s at 1 kHz: approach, contact (~0.22 s), bounce
 
 

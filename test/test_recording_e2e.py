@@ -67,7 +67,7 @@ def test_recorder_reports_the_writers_it_has_matched(tmp_path):
 
         assert spin_until(lambda: reports), 'no report from the recorder'
         assert reports[-1]['satellite/twist'] == 0
-        assert set(reports[-1]) == {t.name for t in topics.ALL}
+        assert set(reports[-1]) == {t.name for t in loop.ALL}
         node.create_publisher(TwistStamped, 'satellite/twist', LOOP_QOS)
         node.create_publisher(PoseStamped, 'satellite/pose',
                               QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))

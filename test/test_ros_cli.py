@@ -15,10 +15,11 @@ import pytest
 import ros2cli
 from bag_io import per_step, read_topics
 from conftest import ROOT, next_domain_id, run_graph
+from oossim_ros import loop
 from oossim_ros.wire import topics
 from test_graph_e2e import processes_in_domain
 
-PER_STEP = ['/' + t.name.lstrip('/') for t in topics.PER_STEP]
+PER_STEP = ['/' + t.name.lstrip('/') for t in loop.PER_STEP]
 NODES = ['recorder', 'ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa', 'robot_plant']
 
 

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from oossim_ros import loop
 from oossim_ros.wire import topics as graph_topics
 from oossim_ros.analysis.contacts import analyze_contacts
 from oossim_ros.analysis.energy import (BETA_FIELDS, MissingTopic, analyze_energy, bag_name, node_parameters,
@@ -31,7 +32,7 @@ Result = dict[str, Any]
 def expected_topics(params: dict[str, dict[str, Any]]) -> list[str]:
     """Absolute names of the topics a full recording of this run holds."""
     names = []
-    for t in graph_topics.ALL:
+    for t in loop.ALL:
         if t is graph_topics.DELAY_WRENCH and not params['delay_channel']['measurement_path']:
             continue
         names.append(bag_name(t))

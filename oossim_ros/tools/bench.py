@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from mcap.reader import make_reader
 
+from oossim_ros import loop
 from oossim_ros.wire import cdr, topics
 from oossim_ros.tools.hop_floor import CHAIN_HOPS, measure as hop_floor
 from oossim_ros.tools.loop_ceiling import ceiling_steps_per_second
@@ -182,8 +183,8 @@ def main(argv: list[str] | None = None) -> int:
     sep, comp = timing(ls)['steps_per_wall_second'], timing(co)['steps_per_wall_second']
     depth = int(timing(ls).get('pipeline_depth', 0))
     cpu = sum(per.values())
-    published = len(topics.PER_STEP)
-    delivered = published + sum(topics.LOOP_CONSUMERS.values())   # recorder + loop
+    published = len(loop.PER_STEP)
+    delivered = published + sum(loop.consumers().values())   # recorder + loop
     hop = two['hop_p50_us'] * 1e-6
     floor_sep = (depth + 1) / (CHAIN_HOPS * hop)
     cpu_bound = os.cpu_count() / (cpu * 1e-6) if cpu else 0.0

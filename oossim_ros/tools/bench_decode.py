@@ -6,7 +6,7 @@
 
 Recording a 10-minute 1 kHz bag with the real graph would take about an hour, so this
 SYNTHESISES one with the project's own BagWriter: exactly the topics and message types the
-graph records per step (``topics.PER_STEP`` at ``--rate``: the stamped geometry_msgs types,
+graph records per step (``loop.PER_STEP`` at ``--rate``: the stamped geometry_msgs types,
 the four ``oossim_interfaces`` records and the clock, frame_ids as the nodes set them),
 1 Hz diagnostics from every stepping node, the latched parameter strings and the recorder's
 metadata records.  The CDR is real: one template per topic is serialized with
@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from oossim_ros import loop
 from oossim_ros import __version__
 
 from oossim_ros.ros.messages import message_class
@@ -247,7 +248,7 @@ def synthesize(bag_dir: str | Path, minutes: float = 10.0, rate: float = 1000.0,
     rng = np.random.default_rng(seed)
     period = int(round(_NS / rate))
     steps = int(round(minutes * 60 * rate))
-    per_step = list(topics.PER_STEP)
+    per_step = list(loop.PER_STEP)
     temps = [Template('/' + t.name.lstrip('/'), t.type, FRAMES.get(t.name, topics.FRAME_WORLD))
              for t in per_step]
     params = [np.column_stack([rng.uniform(0.1, 10, tp.n_values),       # amplitude
@@ -444,7 +445,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if a.bag:
             return _timings(a, bag_dir, minutes=None)
-        print(f'synthesising {a.minutes:g} min at {a.rate:g} Hz: {len(topics.PER_STEP)} topics '
+        print(f'synthesising {a.minutes:g} min at {a.rate:g} Hz: {len(loop.PER_STEP)} topics '
               f'per step + diagnostics -> {bag_dir}', flush=True)
         last = [0.0]
 

@@ -27,6 +27,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from oossim_ros import loop
 from oossim_ros.wire import topics
 from oossim_ros.wire.bag_writer import BagWriter
 
@@ -50,7 +51,7 @@ def payloads(channel: int, n_channels: int, pool: int = _POOL) -> list[bytes]:
 
 def run_once(out: Path, n: int, n_channels: int, compression: str, chunk_size: int,
              flush_interval: float) -> dict:
-    types = list(topics.PER_STEP)
+    types = list(loop.PER_STEP)
     data = [payloads(c, n_channels) for c in range(n_channels)]
     w = BagWriter(out, chunk_size=chunk_size, compression=compression,
                   flush_interval_s=flush_interval)

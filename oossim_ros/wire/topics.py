@@ -63,16 +63,3 @@ LAYOUTS: dict[str, tuple[str, ...]] = {
                                           *(f'q{i}' for i in range(1, 7)),
                                           *(f'qd{i}' for i in range(1, 7)), 'command_age'),
 }
-
-# Everything the recorder stores by default.
-ALL = [FT_RAW, FT_WRENCH, SAT_TWIST, SAT_POSE, SAT_RECORD, DELAY_TWIST, DELAY_RECORD,
-       DELAY_WRENCH, TDPA_TWIST, TDPA_RECORD, TCP_POSE, TCP_TWIST, TCP_ACCEL, PLANT_RECORD,
-       ROBOT_STATUS, CLOCK, DIAGNOSTICS, PARAMETERS, PARAMETER_CHANGES]
-# Published exactly once per simulation step (lockstep).
-# (delay/wrench only exists when delay_channel.measurement_path is on)
-PER_STEP = [t for t in ALL if t not in (DIAGNOSTICS, PARAMETERS, PARAMETER_CHANGES,
-                                        DELAY_WRENCH, ROBOT_STATUS)]
-# Subscribers each loop topic has in the graph, besides the recorder: the plant waits
-# until all of them are discovered before step 0, so no node misses the first steps.
-LOOP_CONSUMERS = {FT_RAW: 1, TCP_POSE: 2, TCP_TWIST: 2, TCP_ACCEL: 1, FT_WRENCH: 2,
-                  SAT_TWIST: 2, DELAY_TWIST: 1, TDPA_TWIST: 1}
