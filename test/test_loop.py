@@ -1,0 +1,66 @@
+"""The loop table (oossim_ros.loop): a closed signal flow, every topic published by one
+block, the conditional ports, and the lists derived from it."""
+
+from oossim_ros import loop
+from oossim_ros.config.schema import NODE_PARAMETERS
+from oossim_ros.wire import topics as t
+
+
+def test_every_input_is_the_output_of_exactly_one_block():
+    publishers = {}
+    for b in loop.BLOCKS:
+        for p in b.outputs:
+            assert p.topic not in publishers, f'{p.topic.name} published by two blocks'
+            publishers[p.topic] = b.node
+    for b in loop.BLOCKS:
+        for p in b.inputs:
+            assert p.topic in publishers, f'{b.node} reads {p.topic.name}, which nobody publishes'
+            assert publishers[p.topic] != b.node
+            assert p.topic.type in t.LAYOUTS      # a fixed layout: decoded by field count
+
+
+def test_the_loop_is_closed_robot_ft_satellite_delay_tdpa_robot():
+    chain = ['robot_plant', 'ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa',
+             'robot_plant']
+    for src, dst in zip(chain, chain[1:]):
+        produced = {p.topic for p in loop.outputs(src)}
+        assert produced & {p.topic for p in loop.inputs(dst) if p.group}, (src, dst)
+
+
+def test_every_block_is_a_node_of_the_schema_and_every_condition_a_parameter():
+    for b in loop.BLOCKS:
+        names = {s.name for s in NODE_PARAMETERS[b.node]}
+        for p in b.inputs + b.outputs:
+            for cond in (p.when, p.unless):
+                if cond:
+                    assert cond.partition('=')[0] in names, (b.node, cond)
+
+
+def test_conditional_ports_follow_the_parameters():
+    assert [p.topic for p in loop.inputs('satellite_dynamics')] == [t.FT_WRENCH]
+    assert [p.topic for p in loop.inputs('satellite_dynamics', {'measurement_path': True})] \
+        == [t.DELAY_WRENCH]
+    relay = {p.topic: p.group for p in loop.inputs('delay_channel', {'measurement_path': True})}
+    assert relay == {t.SAT_TWIST: 'step', t.FT_WRENCH: 'measurement'}
+    assert t.DELAY_WRENCH not in [p.topic for p in loop.outputs('delay_channel')]
+    realtime = loop.inputs('delay_channel', {'timing': 'realtime'})
+    assert [(p.topic, p.group) for p in realtime] == [(t.SAT_TWIST, 'step'),
+                                                      (t.PLANT_RECORD, '')]
+
+
+def test_consumers_count_the_step_inputs_in_every_configuration():
+    assert loop.consumers() == {t.FT_RAW: 1, t.TCP_POSE: 2, t.TCP_TWIST: 2, t.TCP_ACCEL: 1,
+                                t.FT_WRENCH: 2, t.SAT_TWIST: 2, t.DELAY_TWIST: 1,
+                                t.TDPA_TWIST: 1}
+    measured = loop.consumers({'satellite_dynamics': {'measurement_path': True},
+                               'delay_channel': {'measurement_path': True}})
+    assert measured[t.FT_WRENCH] == 2 and measured[t.DELAY_WRENCH] == 1
+
+
+def test_derived_topic_lists():
+    assert len(loop.ALL) == len(set(loop.ALL)) == 19
+    assert t.ROBOT_STATUS in loop.ALL and t.ROBOT_STATUS not in loop.PER_STEP
+    assert t.DELAY_WRENCH not in loop.PER_STEP and t.DELAY_WRENCH in loop.ANY_STEP
+    assert set(loop.ANY_STEP) - set(loop.PER_STEP) == {t.DELAY_WRENCH}
+    assert {t.DIAGNOSTICS, t.PARAMETERS, t.PARAMETER_CHANGES} <= set(loop.ALL)
+    assert t.RECORDER_MATCHED not in loop.ALL      # a start-up report, not recorded
