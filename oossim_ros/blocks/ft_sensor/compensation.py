@@ -1,17 +1,12 @@
 """FT sensor emulation: payload compensation (weight and inertia) and noise. Pure.
 
-The sensor reports the wrench the mock-up exerts on the flange, (f_s, τ_s), sensor
-frame, torque about the sensor origin S. Newton–Euler for the mock-up (mass m, COM
-offset r = C − S, inertia I, all known) under the flange's pull, gravity and the
-contact wrench (f_c, τ_c about C), in world axes (R: sensor -> world, r_w = R·r):
-    m·a_C = −R·f_s + m·g + f_c
-    I_w·α + ω × I_w·ω = −R·τ_s + r_w × R·f_s + τ_c
-so the contact wrench is
+From the sensor's wrench (f_s, τ_s: the mock-up's on the flange, sensor frame, torque
+about S) and the mock-up's known mass m, COM offset r = C − S and inertia I (R: sensor ->
+world, r_w = R·r, I_w the inertia in world axes), the contact wrench (τ_c about C):
     f_c = R·f_s − m·g + m·a_C
-    τ_c = R·(τ_s − r × f_s) + I_w·α + ω × I_w·ω
-with a_C = a_S + α × r_w + ω × (ω × r_w). The sensor frame's twist (v_S, ω) and
-acceleration (a_S, α, gravity excluded) are measured at the instant of the wrench sample
-(the plant reports them; a velocity difference over a sample would lag the wrench).
+    τ_c = R·(τ_s − r × f_s) + I_w·α + ω × I_w·ω,   a_C = a_S + α × r_w + ω × (ω × r_w)
+with the sensor frame's twist and acceleration measured at the instant of the wrench.
+Derivation: docs/physics.md#payload-compensation
 """
 
 from __future__ import annotations

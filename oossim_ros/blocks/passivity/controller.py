@@ -1,42 +1,14 @@
 """Time-domain passivity approach (TDPA) for the delay two-port. Pure.
 
-Sign convention: F(k) is the contact wrench acting ON the mock-up (what the FT node
-publishes), v1(k) the satellite's twist, v1d(k) = v1(k−µ) the delayed twist, v2(k)
-the command sent to the robot. Over a sample the environment does work T·F·v2 on the
-rendered body while the simulated satellite is credited T·F·v1, so the two-port
-(delay + controller) absorbs
-    ΔE(k) = T·F(k)ᵀ(v2(k) − v1(k)).
-Split v2 = v1d + Δv: the delay alone contributes the observed flow
-    W(k) = Σ T·F(k)ᵀ(v1d(k) − v1(k))       (passivity observer)
-and the controller Δv = β∘F contributes E_d(k) = Σ T·Σ_i β_i(k)·F_i(k)² ≥ 0 (dissipated).
-The loop is passive while W + E_d ≥ 0. The standard controller chooses the smallest
-scalar β ≥ 0 that restores it each sample:
-    β(k) = −(W(k) + E_d(k−1)) / (T·‖F(k)‖²)  if W(k) + E_d(k−1) < 0, else 0,
-limited to β_max; v2 = v1d + β·F (the robot yields along the contact force).
-The optimal controller (the facility's method) uses a diagonal β ∈ R⁶ instead and keeps
-v2 as close as possible to the undelayed twist v1 while dissipating exactly the deficit
-D = −(W(k) + E_d(k−1)) > 0 (see `optimal_beta`):
-    min_β ‖v1d + β∘F − v1‖²  s.t.  T·Σ_i β_i F_i² = D,  0 ≤ β_i ≤ β_max,
-with β_i = 0 on axes where |F_i| ≤ force_epsilon. If β_max on every usable axis
-cannot dissipate D, it saturates there (like the standard mode).
-Channel observer (DESIGN §2b variant): the robot's own servo lag is a second active
-element behind the controller. With the mock-up's measured COM twist v_m(k),
-    W_c(k) = Σ T·F(k)ᵀ(v_m(k) − v1(k))
-is the energy the whole channel (delay + controller + plant) has absorbed; it already
-contains what the controller's damping achieved, so it is not credited with E_d. With
-``observer='channel'`` the command gets a channel correction c_c on top:
-    v2 = v1d + c_c + β∘F,   E_d += T·Fᵀ(c_c + β∘F),
-c_c tracking the damper β_c·F that would remove the deficit −(W_c + E_d of the last
-``plant_lag_periods`` cycles: the damping shows in v_m only after the plant's lag, so
-that much is still in flight), moving by at most ``correction_rate``·T per cycle
-(linear part; ``correction_angular_rate``·T the angular part; a robot cannot follow
-velocity steps, and the correction ramps out rather than jumps when the contact ends),
-and damping only in contact (‖F‖ ≥ ``channel_force_min``: white sensor noise never shows
-in v_m, so damping it would never end). β then restores the delay
-port, W + E_d ≥ 0, at every sample as before; unmet channel deficit stays pending (W_c
-dips by about the energy of the lag, then recovers).
-W_p = W_c − (W + E_d) = Σ T·F·(v_m − v2) is the plant's share.
-DESIGN.md writes v2 = v1d − β·Fc with Fc the wrench the mock-up exerts; here F = −Fc.
+F(k): contact wrench ON the mock-up (what the FT node publishes), v1: the satellite's
+twist, v1d(k) = v1(k−µ): the delayed twist, v2: the command sent to the robot, T: the
+period. Passivity observer and dissipated energy, passive while W + E_d ≥ 0:
+    W(k) = Σ T·F(k)ᵀ(v1d(k) − v1(k)),   E_d(k) = Σ T·Σ_i β_i(k)·F_i(k)²
+standard: scalar β = −(W(k) + E_d(k−1))/(T·‖F(k)‖²) if that deficit is negative, else 0,
+at most β_max, v2 = v1d + β·F. optimal: diagonal β closest to v1, ``optimal_beta``.
+observer='channel': W_c(k) = Σ T·F(k)ᵀ(v_m(k) − v1(k)) with the mock-up's measured twist
+v_m; a rate-limited correction c_c on top, v2 = v1d + c_c + β∘F.
+Derivation: docs/physics.md#tdpa. DESIGN.md writes v2 = v1d − β·Fc with Fc = −F.
 """
 
 from __future__ import annotations

@@ -1,41 +1,14 @@
 """MuJoCo carrier plant: a position-servoed 6-DoF mechanism carrying the mock-up.
 
-Pure module (numpy + mujoco, no ROS). The MJCF is generated from the parameters.
-
-Model (world z up, gravity (0, 0, -9.81))
-  world ─ slide x ─ slide y ─ slide z ─ hinge yaw(z) ─ hinge pitch(y) ─ hinge roll(x)
-  = flange ─(weld, fixed rotation R0 = initial_orientation)─ mock-up body.
-  All joints sit at the FT sensor origin S, so the slides are S's world position
-  and the flange attitude is R = Rz(yaw)·Ry(pitch)·Rx(roll); the sensor frame is
-  R·R0. Hinges are zero at the start, so the ZYX singularity (pitch = ±90°) is
-  90° away from the initial attitude whatever it is (the pitch setpoint is held
-  within ±85°, else RuntimeError). Carrier links: 1 kg, 0.01 kg·m², no geometry.
-Mock-up: body frame = sensor frame S; a ``force`` and a ``torque`` sensor on a
-  site at S. The box (edges ``mockup_size``) hangs below the flange: its top face
-  centre is S, i.e. box centre at (0, 0, -size_z/2) in S. Mass, COM (in S) and
-  inertia (about the COM, S axes) are set exactly with ``<inertial>``; the COM
-  is independent of the box geometry (default: the box centre).
-Contact: a fixed infinite plane, face x = ``contact_position`` (normal -x); only
-  the mock-up box collides with it (contype/conaffinity); frictionless (condim 1:
-  a friction row this soft would only be a weak viscous drag). solref from the
-  stiffness K and damping B as in ``mujoco_mockup`` (face-on total K, B); d = 1e-3
-  keeps the spurious added mass 4·d/((1-d)·Â) at 0.4 kg for the default mock-up.
-Servo, per physics substep h = T/substeps: the setpoint pose integrates the
-  held command twist (p = p_k + v·t, R = exp([ω]·t)·R_k, t from the period
-  start), q_d by analytic inverse kinematics, q̇_d = J(q_d)⁻¹·cmd, and
-  tau = Kp (q_d - q) + Kd (q̇_d - q̇) + qfrc_bias,
-  realised as one MuJoCo ``general`` actuator per joint (force
-  Kp·(ctrl - q) - Kd·q̇ with ctrl = q_d + Kd/Kp·q̇_d) plus ``qfrc_applied`` =
-  qfrc_bias (gravity and Coriolis compensation). Integrator implicitfast: the
-  servo damping enters the velocity update implicitly, so heavily damped light
-  axes stay stable; the constructor checks the discretised servo is stable
-  with doubled gains. Default gains with the default mock-up: x–pitch and
-  y–roll coupled modes 22 Hz ζ 0.91, z 27 Hz ζ 1.13, yaw overdamped, slowest
-  decay 78 1/s; a constant twist is tracked exactly (no lag).
-Outputs are the current state: each step ends with a forward pass in which the
-  servo tracks the setpoint of now with the command held (as a sampled sensor).
-Sign: ``flange_wrench`` is the wrench of the mock-up on the flange (hanging at rest
-  f_world = m·g, torque r_com × m·g).
+Pure module (numpy + mujoco, no ROS). The MJCF is generated from the parameters: slides
+x, y, z and hinges yaw, pitch, roll, all at the FT sensor origin S (flange attitude
+R = Rz(yaw)·Ry(pitch)·Rx(roll), sensor frame R·R0, R0 = initial_orientation; pitch held
+within ±85°); the mock-up box hangs below S; the wall is the plane x = ``contact_position``
+(normal -x, frictionless, solref as in ``mujoco_mockup``). Servo per physics substep
+h = T/substeps on the setpoint pose integrated from the held command twist:
+    tau = Kp (q_d - q) + Kd (q̇_d - q̇) + qfrc_bias,   q_d by analytic IK
+Sign: ``flange_wrench`` is the wrench of the mock-up on the flange.
+Model, servo realisation and default modes: docs/physics.md#carrier-plant
 """
 
 from __future__ import annotations

@@ -4,13 +4,10 @@ Pure module (numpy + mujoco, no ROS). The model has a body ``mockup`` with the b
 ``mockup_box`` and the site ``ft_sensor`` (sensors ``ft_force``, ``ft_torque``) at S, and
 a plane geom ``wall``; the mixin works on ``self.model`` / ``self.data``.
 
-Contact calibration: MuJoCo's direct ``solref = (-k_s, -b_s)`` is mass-normalised: with
-a constant impedance d (solimp dmin = dmax = d) an active contact row obeys exactly
-f = (k_s·p + b_s·ṗ)/((1-d)·Â) + d/((1-d)·Â)·p̈  (p: penetration, Â: the row's diagonal
-inverse inertia, ``efc_diagA`` = mock-up ``body_invweight0``). So k_s = (K/4)(1-d)Â and
-b_s = (B/4)(1-d)Â give each of the 4 corner contacts of a face-on box K/4 [N/m] and B/4
-[N·s/m]: face-on total K, B (an edge contact has K/2, a vertex K/4); the spurious added
-mass is 4·d/((1-d)·Â).
+Contact calibration: MuJoCo's ``solref = (-k_s, -b_s)`` is mass-normalised, so
+k_s = (K/4)(1-d)Â and b_s = (B/4)(1-d)Â (d: solimp, Â: ``efc_diagA``) give each of the 4
+corner contacts of a face-on box K/4 [N/m] and B/4 [N·s/m]: face-on total K, B; the
+spurious added mass is 4·d/((1-d)·Â) (derivation: docs/physics.md#mujoco-contact-calibration).
 Sign: MuJoCo's force/torque sensors report the wrench of the parent (flange) on the child
 (mock-up) in the site frame; ``flange_wrench`` is its negative. ``mj_contactForce`` gives
 the force of geom1 on geom2.

@@ -1,48 +1,18 @@
 """Free-floating 6-DoF rigid body (the simulated satellite): Euler, passive, reference. Pure.
 
-State: COM position x and linear momentum p in the world frame, attitude quaternion q
-(body to world), body angular velocity ω. Input each sample: the contact wrench on the
-body, force f in world axes and torque τ in world axes about the COM.
-
-Loop: at sample k the wrench F(k) is measured at x(k); one step computes v(k+1), which
-the robot renders during [k, k+1], so x(k+1) = x(k) + T·v(k+1).
-
-euler (`step_euler`, unchanged):
-    p(k+1) = p(k) + T·f(k)                       (m·dv/dt = f)
-    ω(k+1) = ω(k) + T·I⁻¹·χ(k),  χ = τ_b − ω × I·ω  (Euler's equations, body frame)
-    x(k+1) = x(k) + T·v(k+1),    q(k+1) = q(k) ⊗ exp(T·ω(k+1))
-
-Energy observer (every integrator; translation and rotation are separate ports, so a
-surplus in one cannot hide energy created in the other):
-    E_obs(k) = Σ_{j≤k} T·F(j)ᵀv(j) − (H(k) − H(0)),   v(k): velocity rendered on [k−1, k]
-(rotation: T·τ_b(j)ᵀω(j), H = ½ωᵀIω). F(k), measured at x(k), is paired with the
-displacement T·v(k) that ended there. For an environment with a convex potential U
-(springs, unilateral walls, constant fields) U(x(k−1)) − U(x(k)) ≥ F(k)ᵀ(x(k) − x(k−1)):
-the term never over-states the energy delivered, so E_obs ≥ 0 gives
-H(k) + U(x(k)) ≤ H(0) + U(x(−1)), no energy gain of the coupled loop. Rejected: T·F(k)ᵀv(k+1)
-over-states it (Euler then looks dissipative, ΔH = port − ½T²fᵀf/m, yet a sampled stiff
-contact gains energy); T·F(k)ᵀv(k) against H(k+1) sees no port energy for a body pushed
-from rest, and the correction would cancel every step.
-
-passive: at the start of step k a negative E_obs(k) is removed from the carried state,
-before the Euler update (correcting only the command lets the error accumulate). The
-damper acts on the velocity component in S = span{f(k−1), f(k)}, the forces bracketing
-the rendered interval ({τ(k−1), τ(k)}, I-metric, for rotation): v_c = v − β·P_S v, i.e.
-DESIGN's v − β'·F for one direction. H(v_c) = H(v) − (1 − (1 − β)²)·H(P_S v) is solved
-exactly for H(v_c) = H(v) + E_obs: β = 1 − √(1 + E_obs/H(P_S v)), the root with the smaller
-correction, so E_obs returns to exactly 0. If S is empty (|f| ≈ 0) or H(P_S v) < −E_obs,
-the step counts as `guarded` and the rest stays pending. The gyroscopic part has no port:
-ω_g = ω − T·I⁻¹(ω × Iω) gains exactly ½T²·gᵀI⁻¹g (g = ω × Iω, ωᵀg = 0), torque-free too.
-A damper along χ cannot remove it (for τ = 0, ωᵀIχ = 0 and Cauchy-Schwarz bounds what it
-removes below the gain), so ω_g is rescaled to H(ω) at once (a damper along ω); T·I⁻¹τ_b
-is then added and judged at the next step. The motion rendered on [k−1, k] is judged at
-k, so the rendered energy may exceed the bound by one step's gain before it is removed.
-Price: like implicit Euler, passive dissipates ≈ (π/2)·ωT per spring contact (ω = √(k/m)), and
-loses ≈ (π²/16)·T/ε of a half-sine pulse's impulse (width ε), which Euler renders exactly.
-
-reference (ground truth): translation exact for the held force (p += T·f,
-x += T·v + ½T²·f/m); rotation RK4 on Euler's equations and q̇ = ½ q ⊗ (0, ω) with the
-torque held in world axes, `substeps` per sample.
+State: COM position x and linear momentum p (world), attitude quaternion q (body to
+world), body angular velocity ω; input each sample: contact force f and torque τ (world
+axes, about the COM; τ_b in body axes). T: the step, I: body inertia, H: kinetic energy.
+At sample k the wrench F(k) is measured at x(k) and the step computes v(k+1), rendered
+during [k, k+1]:
+    euler:  p += T·f,  ω += T·I⁻¹·(τ_b − ω × I·ω),  x += T·v(k+1),  q = q ⊗ exp(T·ω(k+1))
+Energy observer, one per port (translation, rotation; v(k) rendered on [k−1, k]):
+    E_obs(k) = Σ_{j≤k} T·F(j)ᵀv(j) − (H(k) − H(0))
+passive: a negative E_obs is removed by a damper on S = span{f(k−1), f(k)},
+v_c = v − β·P_S v with β = 1 − √(1 + E_obs/H(P_S v)) (else ``guarded``); the gyroscopic
+gain is rescaled away at once. reference: translation exact for the held force, rotation
+RK4, ``substeps`` per sample.
+Derivation and the choices made: docs/physics.md#satellite-rigid-body
 """
 
 from __future__ import annotations

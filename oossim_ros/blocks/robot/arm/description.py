@@ -3,45 +3,11 @@
 Pure module (numpy only). ``ArmDescription`` holds every kinematic and inertial number
 once; ``urdf()`` (for ``pinocchio.buildModelFromXML``) and ``mjcf()`` (for MuJoCo) are
 both written from it, so the two back-ends cannot disagree on geometry or inertia.
-
-Kinematics (KUKA KR 120 R2500 pro class; world = robot base frame, z up, x forward)
-  The link offsets are the publicly documented ones of the KR 120 R2500 pro as used in
-  ROS-Industrial's ``kuka_kr120_support`` description (joint frames parallel to the base
-  at zero, KUKA's axis senses so that the controller's angles apply directly):
-
-  =====  =====================  ========  ==============  ===========
-  joint  origin in parent (m)   axis      range (deg)     speed (°/s)
-  =====  =====================  ========  ==============  ===========
-  A1     (0, 0, 0.675)          -z        -185 … 185      136
-  A2     (0.350, 0, 0)          +y        -155 …  35      130
-  A3     (1.150, 0, 0)          +y        -130 … 154      120
-  A4     (1.000, 0, -0.041)     -x        -350 … 350      292
-  A5     (0, 0, 0)              +y        -130 … 130      258
-  A6     (0, 0, 0)              -x        -350 … 350      284
-  =====  =====================  ========  ==============  ===========
-
-  A4, A5, A6 intersect at the wrist centre (spherical wrist); the flange is 0.215 m
-  beyond it along link 6's x. Reach to the wrist centre 0.35 + 1.15 + 1.0008 = 2.50 m
-  (the "R2500"). Ranges are those of the ROS-Industrial description; the speeds are the
-  KR QUANTEC pro data-sheet figures (the ROS-I file carries placeholder speeds). At
-  KUKA's HOME (0, -90°, 90°, 0, 0, 0) the upper arm is vertical and the forearm
-  horizontal; with A5 = 90° the flange faces down.
-
-Frames beyond the arm
-  flange : link_6 + (0.215, 0, 0), rotated so its z is the flange normal (REP-199 tool0).
-  FT sensor origin S (``ft_sensor``): flange + ``sensor_offset`` along the flange normal,
-    rotated by 180° about the flange y, so that S's z points back into the flange. With
-    the flange facing down, S is then parallel to the world (the CarrierPlant
-    convention): the mock-up box hangs below S, its top face centre at S.
-  ``ft_adapter``: robot-side part of the sensor + adapter plate (inertia on link 6, not
-    measured); ``mockup``: the payload, inertial parameters given in S (``Payload``).
-
-Inertia (plausible, not KUKA data): moving mass ≈ 780 kg of a ≈ 1050 kg robot (the rest
-is the fixed base), KR QUANTEC-like distribution: column 300 kg, link arm 200 kg, arm
-(with the A4–A6 motors at its rear) 150 kg, in-line wrist 60 kg, wrist knuckle 25 kg,
-flange 4 kg. Inertias are those of boxes/rods of the link's size, with small products of
-inertia so that full tensors are exercised. The motor rotors enter as joint armature
-(N²·J_m, given by the caller) in both back-ends.
+Kinematics: the KR 120 R2500 pro link offsets of ROS-Industrial's ``kuka_kr120_support``,
+KUKA's axis senses (world = robot base frame, z up, x forward); frames flange (REP-199
+tool0), FT sensor origin S (z back into the flange), ``ft_adapter``, ``mockup``; the
+inertias are plausible, not KUKA data.
+Joint table, frames and inertia: docs/physics.md#arm-description
 """
 
 from __future__ import annotations

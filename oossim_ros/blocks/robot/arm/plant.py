@@ -3,55 +3,14 @@
 Pure module (numpy + pinocchio + mujoco, no ROS). Same ``Plant`` interface and
 conventions as ``CarrierPlant``: world z up; S = FT sensor origin (fixed to the mock-up,
 the box hangs below it, top face centre at S); twists [v_S, ω] in world axes.
-
-Command path, one control period T (``step``):
-  1. Cartesian set-point of S integrates the held command twist:
-     p_d += v·T, R_d = exp([ω]·T)·R_d; p_d is clipped to the workspace box.
-  2. Differential IK (Pinocchio, on the controller's own joint target q_t, like a robot
-     controller interpolating on its commanded path): one damped-least-squares Newton
-     step on the pose error of S, Δq = Jsᵀ(Js·Jsᵀ + λ²I)⁻¹·e (angular rows scaled by 1 m);
-     λ² = λ_max²·(1 − (w/w₀)²) when the manipulability w = |det Js| falls below w₀
-     (``ik_manipulability_threshold`` × w at the initial pose; Nakamura–Hanafusa).
-     Joint limits: a joint that would pass ``upper/lower ∓ joint_margin`` is clipped there
-     and the others re-solved for the task (least squares); joint speed: the step is
-     scaled uniformly to ``velocity_scale`` × the rated speeds. Whenever the set-point is
-     not reached exactly (clip, scale, singular damping), the set-point is reset to the
-     achieved pose (no wind-up). Every such event is counted in ``limit_events``.
-  3. Latency FIFO of ``latency_periods`` control periods on the joint targets (the
-     controller's interpolation delay).
-  4. Joint servos at the physics rate h = T/substeps (``dc_motor``): armature voltage
-     V = Ke·N·q̇_d + Kp·(q_d − q) + Kd·(q̇_d − q̇) + R·i_ff, q_d ramping over the period
-     with the target rate q̇_d; i_ff the current of the nominal gravity torque at the
-     target (``gravity_feedforward``) plus the friction model at q̇_d
-     (``friction_feedforward``); voltage and current saturation; exact electrical
-     update; the mean motor torque minus friction acts on the joint. Kp, Kd are designed
-     per joint from the inertia at the initial pose (``dc_motor.design_gains``:
-     ``servo_bandwidth`` 10 Hz, ``servo_damping`` 1) unless given; the sampled loop is
-     checked stable with Kp doubled. ``step_joints`` feeds joint targets directly.
-  5. Multibody physics, semi-implicit Euler (v += h·a, q += h·v) in both back-ends:
-     * ``mujoco``: MJCF from ``arm_description`` (integrator Euler, the motor torques as
-       ``qfrc_applied``, rotor inertia as joint armature), the same wall as CarrierPlant
-       (plane x = contact_position, normal −x, frictionless, solref from K, D [N/m, N·s/m]
-       by ``mujoco_mockup``: 4 corner contacts of a face-on box share K, D; solimp
-       d = 1e-4 keeps MuJoCo's spurious contact added mass 4·d/((1−d)·Â) at 0.1 kg,
-       with 1e-3 it was 1 kg and showed as a 4 N difference to the penalty model when
-       the mock-up decelerates in contact), MuJoCo force/torque sensors at the S site.
-     * ``pinocchio``: ABA (with armature and the contact/external wrenches as external
-       forces on link 6), a penalty contact: each box corner past the wall gets
-       f = max(0, K/4·p + D/4·ṗ) along −x, applied midway between the corner and the wall
-       (as MuJoCo places the contact point); the flange wrench from Newton–Euler of the
-       mock-up with the accelerations of the same forward pass.
-Outputs are the state at the end of the period; acceleration, wrench and contact come
-from one forward pass at that state with the present motor currents (instantaneous
-torque), so ``tcp_acceleration`` is at the instant of ``flange_wrench``.
-Sign: ``flange_wrench`` is the wrench the mock-up exerts on the flange (sensor axes,
-torque about S): hanging at rest, world force m·g and torque r_com × m·g.
-
-Initial state: IK of ``initial_position``/``initial_orientation`` from ``initial_joints``
-(default: KUKA HOME with A5 = 90°, flange down; S then at (1.35, 0, 1.509)), arm at rest,
-currents at the gravity-holding values, so a zero command holds still from step 0.
-Not modelled: gearbox elasticity, link collisions, hard joint stops (the targets are
-clipped instead).
+One control period T (``step``): the set-point of S integrates the held command
+(p_d += v·T, R_d = exp([ω]·T)·R_d) → damped-least-squares IK on the joint target q_t,
+Δq = Jsᵀ(Js·Jsᵀ + λ²I)⁻¹·e (joint limits, speed scaling, no wind-up: ``limit_events``) →
+latency FIFO (``latency_periods``) → DC-motor joint servos at h = T/substeps
+(``dc_motor``) → semi-implicit Euler physics: ``mujoco`` (MJCF, wall contact) or
+``pinocchio`` (ABA, penalty contact). Outputs: the state at the end of the period;
+``flange_wrench`` is the wrench the mock-up exerts on the flange (sensor axes, about S).
+Model in full: docs/physics.md#arm-plant
 """
 
 from __future__ import annotations
