@@ -38,9 +38,8 @@ from oossim_ros.ros.middleware.teardown import release
 LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
-# A writer's history: what a reader that fell behind (a CPU-starved recorder) can still
-# have re-sent. The loop never waits for the recorder, so with 100 samples a recorder
-# starved for ~1 s lost samples for good; 10 000 covers 10 s of 1 kHz steps.
+# A writer's history: what a reader that fell behind (a CPU-starved recorder; the loop
+# never waits for it) can still have re-sent: 10 000 covers 10 s of 1 kHz steps.
 WRITER_DEPTH = 10000
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
                          reliability=ReliabilityPolicy.RELIABLE,
