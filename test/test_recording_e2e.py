@@ -93,7 +93,7 @@ def short_run(tmp_path_factory):
 
 def test_every_node_exits_with_everything_acknowledged(short_run):
     """With the 50 ms heartbeat every subscriber acknowledges a node's last samples well
-    within the 2 s a node waits at exit (Fast DDS's default 3 s period overran it)."""
+    within the 2 s a node waits at exit (Fast DDS's default 3 s period would overrun it)."""
     assert short_run.returncode == 0, short_run.stderr
     logs = sorted((short_run.bag / 'logs').glob('*.log'))
     assert len(logs) == 6
