@@ -13,8 +13,12 @@ import pytest
 from oossim_ros.blocks import rotation
 from oossim_ros.blocks.robot.arm.description import ArmDescription
 from oossim_ros.blocks.robot.arm.plant import ArmPlant
-from oossim_ros.blocks.robot.arm.dc_motor import DCMotorBank, LatencyFifo, MotorParams, kr120_motor_params
+from oossim_ros.blocks.robot.arm.description import FLANGE_DOWN
+from oossim_ros.blocks.robot.arm.dc_motor import DCMotorBank, MotorParams, kr120_motor_params
+from oossim_ros.blocks.robot.latency import LatencyFifo
 from oossim_ros.blocks.robot.plant import Payload
+from oossim_ros.config.blocks import ArmConfig
+from oossim_ros.config.schema import ParameterError
 from oossim_ros.tools import compare_backends as cb
 
 G = np.array([0.0, 0.0, -9.81])
@@ -169,10 +173,10 @@ def test_latency_fifo():
 @pytest.mark.parametrize('kw', [
     {},
     dict(mockup_com=(0.1, -0.05, -0.25), initial_orientation=TILT, mockup_mass=80.0,
-         mockup_inertia=FULL_INERTIA, contact_enabled=False),
+         mockup_inertia=np.ravel(FULL_INERTIA).tolist(), contact_enabled=False),
 ], ids=['default', 'offset-tilted'])
 def test_hanging_at_rest_wrench_is_weight(backend, kw):
-    p = ArmPlant(backend=backend, **kw)
+    p = ArmPlant.from_params(backend=backend, **kw)
     pos0, quat0 = p.tcp_pose()
     for _ in range(300):
         p.step(np.zeros(6))
@@ -279,7 +283,7 @@ def test_backends_agree_in_free_motion_and_contact(scenario_runs):
 
 
 def test_workspace_box_clips_and_counts():
-    p = ArmPlant(contact_enabled=False, workspace_max=(1.45, 1.2, 2.2))
+    p = ArmPlant.from_params(contact_enabled=False, workspace_max=(1.45, 1.2, 2.2))
     cmd = np.array([0.2, 0.0, 0.05, 0.0, 0.0, 0.0])
     clipped = 0
     for _ in range(800):
@@ -296,7 +300,7 @@ def test_workspace_box_clips_and_counts():
 
 
 def test_joint_speed_and_position_limits_clip_and_count():
-    p = ArmPlant(contact_enabled=False)
+    p = ArmPlant.from_params(contact_enabled=False)
     a6 = p.joint_names.index('joint_a6')
     fast = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 8.0])      # 8 rad/s about z: A6 alone
     for _ in range(300):
@@ -308,7 +312,7 @@ def test_joint_speed_and_position_limits_clip_and_count():
     assert speed == pytest.approx(p.joint_velocity_limit[a6], rel=0.01)
     np.testing.assert_allclose(p.tcp_twist()[5], speed, rtol=1e-3)
     # tilt about world y until A5 reaches its range end
-    p = ArmPlant(contact_enabled=False)
+    p = ArmPlant.from_params(contact_enabled=False)
     a5 = p.joint_names.index('joint_a5')
     tilt = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0])
     for _ in range(1500):
@@ -320,7 +324,7 @@ def test_joint_speed_and_position_limits_clip_and_count():
     assert p.joint_positions()[a5] <= top + 1e-4
     assert abs(p.joint_velocities()[a5]) < 1e-3            # stopped there
     # the other way, through the wrist singularity (A5 = 0): damped, counted, bounded
-    p = ArmPlant(contact_enabled=False)
+    p = ArmPlant.from_params(contact_enabled=False)
     peak = 0.0
     for _ in range(1700):
         p.step(-tilt)
@@ -352,7 +356,7 @@ def test_vibration_joint_speed_within_motor(backend):
 def test_set_velocity_starts_without_transient():
     tw = np.array([0.05, 0.0, 0.02, 0.0, 0.1, 0.1])
     for backend in BACKENDS:
-        p = ArmPlant(backend=backend, contact_enabled=False)
+        p = ArmPlant.from_params(backend=backend, contact_enabled=False)
         p.set_velocity(tw)
         dev = 0.0
         for _ in range(200):
@@ -367,25 +371,42 @@ def test_set_velocity_starts_without_transient():
     (dict(backend='bullet'), 'backend'),
     (dict(mockup_mass=-1), 'mockup_mass'),
     (dict(substeps=0), 'substeps'),
-    (dict(contact_position=1.6), 'contact_position'),
     (dict(initial_position=(0.5, 0, 1.5)), 'initial_position'),      # outside the box
-    (dict(initial_position=(2.25, 0, 1.5)), 'not reachable'),
     (dict(latency_periods=-1), 'latency_periods'),
-    (dict(servo_kp=[1e7] * 6), 'servo'),
-    (dict(servo_bandwidth=200.0), 'bandwidth'),
     (dict(workspace_min=(2, 0, 0)), 'workspace'),
-    (dict(joint_lower=[0.0] * 6, joint_upper=[0.01] * 6), 'joint_lower'),
-    (dict(joint_upper=[1.0] * 6), 'initial_position'),      # the IK solution is outside
+    (dict(workspace_min=(2.4, 0, 0)), 'workspace_min'),               # min >= max
+    (dict(initial_orientation=(0, 0, 0, 0)), 'initial_orientation'),
+    (dict(mockup_inertia=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 5.0]), 'mockup_inertia'),
     (dict(bogus=1), 'bogus'),
 ])
-def test_bad_parameters_raise(kw, name):
+def test_bad_parameters_refused_by_the_config(kw, name):
+    with pytest.raises(ParameterError, match=name):
+        ArmConfig.from_values(kw)
+
+
+@pytest.mark.parametrize('kw, name', [
+    (dict(contact_position=1.6), 'contact_position'),        # inside the mock-up at start
+    (dict(initial_position=(2.25, 0, 1.5)), 'not reachable'),
+    (dict(servo_kp=[1e7] * 6), 'servo'),
+    (dict(servo_kp=[0.0] * 6), 'servo_kp > 0'),
+    (dict(servo_bandwidth=200.0), 'bandwidth'),
+    (dict(joint_lower=[0.0] * 6, joint_upper=[0.01] * 6), 'joint_lower'),
+    (dict(joint_upper=[1.0] * 6), 'initial_position'),      # the IK solution is outside
+])
+def test_bad_parameters_refused_by_the_plant(kw, name):
+    """What needs the model: the wall, the IK, the servo loop, the description's limits."""
+    ArmConfig.from_values(kw)
     with pytest.raises(ValueError, match=name):
-        ArmPlant(**kw)
+        ArmPlant.from_params(**kw)
+
+
+def test_default_seed_is_the_flange_down_posture():
+    assert ArmConfig().initial_joints == FLANGE_DOWN
 
 
 @pytest.mark.parametrize('backend', BACKENDS)
 def test_step_rate(backend):
-    p = ArmPlant(backend=backend)
+    p = ArmPlant.from_params(backend=backend)
     tw = np.array([0.05, 0, 0, 0, 0, 0])
     p.set_velocity(tw)
     n = 1000
@@ -405,7 +426,7 @@ def test_step_rate(backend):
 def test_wall_stiffness_changes_during_a_run(backend):
     """set_contact: from the next period the wall pushes back with the new stiffness (the
     penetration barely changes in one period, so the force about doubles)."""
-    p = ArmPlant(backend=backend)
+    p = ArmPlant.from_params(backend=backend)
     p.set_velocity([0.05, 0, 0, 0, 0, 0])
     for _ in range(450):                       # 15 mm gap at 0.05 m/s: pressed in by now
         p.step([0.05, 0, 0, 0, 0, 0])

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from oossim_ros.blocks.robot.carrier import CarrierPlant
+from oossim_ros.config.blocks import CarrierConfig
+from oossim_ros.config.schema import ParameterError
 
 G = np.array([0.0, 0.0, -9.81])
 
@@ -40,10 +42,10 @@ TILT = np.array([np.cos(0.2), np.sin(0.2) * 0.6, np.sin(0.2) * 0.0, np.sin(0.2) 
 @pytest.mark.parametrize('kw', [
     {},
     dict(mockup_com=(0.1, -0.05, -0.25), initial_orientation=tuple(TILT), mockup_mass=80.0,
-         mockup_inertia=[[5, 0.2, 0.1], [0.2, 6, -0.3], [0.1, -0.3, 7]], contact_enabled=False),
+         mockup_inertia=[5, 0.2, 0.1, 0.2, 6, -0.3, 0.1, -0.3, 7], contact_enabled=False),
 ])
 def test_rest_wrench_is_weight(kw):
-    p = CarrierPlant(**kw)
+    p = CarrierPlant.from_params(**kw)
     for _ in range(300):
         p.step(np.zeros(6))
     pos, quat = p.tcp_pose()
@@ -61,7 +63,7 @@ def test_rest_wrench_is_weight(kw):
 
 def test_external_push_reaches_the_sensor():
     push = np.array([0.0, 50.0, 20.0, 5.0, 0.0, -3.0])    # at the COM, world axes
-    p = CarrierPlant(contact_enabled=False)
+    p = CarrierPlant.from_params(contact_enabled=False)
     p.set_external_wrench(push)
     for _ in range(300):
         p.step(np.zeros(6))
@@ -75,7 +77,7 @@ def test_external_push_reaches_the_sensor():
 
 def test_translation_tracks_command():
     tw = np.array([0.05, 0, 0, 0, 0, 0])
-    p = CarrierPlant(contact_enabled=False)
+    p = CarrierPlant.from_params(contact_enabled=False)
     p0 = p.tcp_pose()[0]
     p.set_velocity(tw)
     for _ in range(200):
@@ -96,7 +98,7 @@ def test_translation_tracks_command():
 ])
 def test_rotation_tracks_exponential(omega, q0):
     tw = np.array([0.01, 0.0, -0.01, *omega])
-    p = CarrierPlant(contact_enabled=False, initial_orientation=q0)
+    p = CarrierPlant.from_params(contact_enabled=False, initial_orientation=q0)
     r0 = quat_mat(np.asarray(q0, float))
     p.set_velocity(tw)
     for _ in range(500):
@@ -121,7 +123,7 @@ def servo_model(p: CarrierPlant) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def test_servo_is_stiff_and_well_damped():
     """Poles of M·ë + Kd·ė + Kp·e = 0 for the default mock-up, then a start transient
     (velocity step without set_velocity) against that law discretised like implicitfast."""
-    p = CarrierPlant(contact_enabled=False)
+    p = CarrierPlant.from_params(contact_enabled=False)
     m, kp, kd = servo_model(p)
     a = np.block([[np.zeros((6, 6)), np.eye(6)],
                   [-np.linalg.solve(m, kp), -np.linalg.solve(m, kd)]])
@@ -156,7 +158,7 @@ def test_servo_is_stiff_and_well_damped():
 @pytest.mark.parametrize('stiffness, damping', [(2e4, 50.0), (1e5, 200.0)])
 def test_contact_force_and_sensor(stiffness, damping):
     tw = np.array([0.05, 0, 0, 0, 0, 0])
-    p = CarrierPlant(contact_stiffness=stiffness, contact_damping=damping)
+    p = CarrierPlant.from_params(contact_stiffness=stiffness, contact_damping=damping)
     p.set_velocity(tw)
     first_contact = None
     rows = []
@@ -189,7 +191,7 @@ def test_contact_force_and_sensor(stiffness, damping):
 
 def test_contact_disabled_passes_through():
     tw = np.array([0.05, 0, 0, 0, 0, 0])
-    p = CarrierPlant(contact_enabled=False)
+    p = CarrierPlant.from_params(contact_enabled=False)
     p.set_velocity(tw)
     for _ in range(500):
         p.step(tw)
@@ -203,20 +205,30 @@ def test_contact_disabled_passes_through():
     (dict(control_period=0.0), 'control_period'),
     (dict(contact_stiffness=0.0), 'contact_stiffness'),
     (dict(contact_damping=-1.0), 'contact_damping'),
+    (dict(mockup_inertia=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 5.0]), 'mockup_inertia'),
     (dict(mockup_inertia=[1.0, 1.0, 5.0]), 'mockup_inertia'),
     (dict(mockup_com=(0, 0)), 'mockup_com'),
-    (dict(contact_position=0.2), 'contact_position'),
     (dict(initial_orientation=(0, 0, 0, 0)), 'initial_orientation'),
-    (dict(servo_kp_lin=1e12), 'servo_kp'),
+    (dict(servo_kp_lin=1e12), 'servo_kp_lin'),
     (dict(bogus=1), 'bogus'),
 ])
-def test_bad_parameters_raise(kw, name):
+def test_bad_parameters_refused_by_the_config(kw, name):
+    with pytest.raises(ParameterError, match=name):
+        CarrierConfig.from_values(kw)
+
+
+@pytest.mark.parametrize('kw, name', [
+    (dict(contact_position=0.2), 'contact_position'),       # inside the mock-up at start
+    (dict(servo_kp_lin=1e10), 'servo_kp'),                  # unstable with doubled gains
+])
+def test_bad_parameters_refused_by_the_plant(kw, name):
+    CarrierConfig.from_values(kw)
     with pytest.raises(ValueError, match=name):
-        CarrierPlant(**kw)
+        CarrierPlant.from_params(**kw)
 
 
 def test_step_rate():
-    p = CarrierPlant()
+    p = CarrierPlant.from_params()
     tw = np.array([0.05, 0, 0, 0, 0, 0.1])
     p.set_velocity(tw)
     n = 3000
@@ -233,7 +245,7 @@ def test_push_measured_exactly_after_inertial_compensation():
     compensated with the plant's instantaneous sensor-frame motion gives back 20 N."""
     from oossim_ros.blocks import rotation
     from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
-    plant = CarrierPlant(contact_enabled=False)
+    plant = CarrierPlant.from_params(contact_enabled=False)
     comp = FtCompensation(100.0, [0, 0, -0.3], np.eye(3) * 6.0, [0, 0, -9.81])
     cmd = np.zeros(6)
     for k in range(150):

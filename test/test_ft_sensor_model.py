@@ -9,6 +9,13 @@ from scipy import signal
 
 from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
 from oossim_ros.blocks.ft_sensor.sensor_model import FtSensorModel
+from oossim_ros.config.blocks import FtSensorConfig
+from oossim_ros.config.schema import ParameterError
+
+
+def sensor(period: float, **kw) -> FtSensorModel:
+    """The model at sample time ``period``, the other parameters from ``kw``."""
+    return FtSensorModel.from_params(control_period=period, **kw)
 
 
 def run(model: FtSensorModel, inputs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -37,7 +44,7 @@ def sine_gain(period: float, f: float, y: np.ndarray, k0: int) -> float:
 @pytest.mark.parametrize('fc_times_t', [0.02, 0.2, 0.45])
 def test_filter_coefficients_match_scipy_butter(period, fc_times_t):
     fc = fc_times_t / period
-    b, a = FtSensorModel(period, cutoff_hz=fc).filter_coefficients
+    b, a = sensor(period, cutoff_hz=fc).filter_coefficients
     b_ref, a_ref = signal.butter(2, fc, fs=1 / period)
     assert np.allclose(b, b_ref, rtol=1e-12, atol=1e-15)
     assert np.allclose(a, a_ref, rtol=1e-12, atol=1e-15)
@@ -49,7 +56,7 @@ def test_filter_output_is_that_transfer_function(period, fc):
     sample 0, so the steady-state start equals lfilter's zero initial state)."""
     x = np.random.default_rng(1).standard_normal((3000, 6)) * [1, 2, 3, 0.1, 0.2, 0.3]
     x[0] = 0
-    y, _, _ = run(FtSensorModel(period, cutoff_hz=fc), x)
+    y, _, _ = run(sensor(period, cutoff_hz=fc), x)
     b_ref, a_ref = signal.butter(2, fc, fs=1 / period)
     assert np.allclose(y, signal.lfilter(b_ref, a_ref, x, axis=0), rtol=0, atol=1e-11)
 
@@ -62,7 +69,7 @@ def test_filter_stable_with_unit_dc_gain_over_parameter_range():
     w = np.array([3.0, -7.0, 1e3, 0.01, -0.2, 5.0])
     for period in np.linspace(1e-3, 1e-2, 10):
         for fc in np.geomspace(0.01, 0.45 / period, 25):
-            m = FtSensorModel(period, cutoff_hz=fc)
+            m = sensor(period, cutoff_hz=fc)
             b, a = m.filter_coefficients
             assert np.all(np.abs(np.roots(a)) < 1), (period, fc)
             if fc * period >= 1e-3:
@@ -77,14 +84,14 @@ def test_filter_stable_with_unit_dc_gain_over_parameter_range():
 def test_filter_step_settles_to_input(period, fc, n):
     step = np.array([3.7, -120.0, 0.5, 1e-3, -2.5, 40.0])
     x = np.vstack((np.zeros((1, 6)), np.tile(step, (n, 1))))
-    y, _, _ = run(FtSensorModel(period, cutoff_hz=fc), x)
+    y, _, _ = run(sensor(period, cutoff_hz=fc), x)
     assert np.max(np.abs(y[1]) - np.abs(step)) < 0  # filtered: not a pass-through
     assert np.all(np.abs(y[-1] - step) <= 1e-9 * np.maximum(1, np.abs(step)))
 
 
 def test_filter_starts_in_steady_state():
     w = np.array([1.0, 2.0, -3.0, 0.1, 0.2, -0.3])
-    m = FtSensorModel(1e-3, cutoff_hz=10.0)
+    m = sensor(1e-3, cutoff_hz=10.0)
     for _ in range(50):
         assert np.array_equal(m.measure(w), w)
 
@@ -97,14 +104,14 @@ def test_filter_minus_3db_at_cutoff(period, fc):
     x = np.zeros((n, 6))
     x[:, 2] = np.sin(2 * np.pi * fc * period * k)
     x[:, 4] = 0.5 * np.sin(2 * np.pi * fc * period * k)
-    y, _, _ = run(FtSensorModel(period, cutoff_hz=fc), x)
+    y, _, _ = run(sensor(period, cutoff_hz=fc), x)
     assert sine_gain(period, fc, y[:, 2], n // 2) == pytest.approx(1 / math.sqrt(2), abs=0.01)
     assert sine_gain(period, fc, y[:, 4], n // 2) == pytest.approx(0.5 / math.sqrt(2), abs=0.005)
     # well below / above the cut-off: pass / attenuate
     if fc * period < 0.2:
         f_lo, f_hi = fc / 10, 3 * fc
         x[:, 2] = np.sin(2 * np.pi * f_lo * period * k) + np.sin(2 * np.pi * f_hi * period * k)
-        y, _, _ = run(FtSensorModel(period, cutoff_hz=fc), x)
+        y, _, _ = run(sensor(period, cutoff_hz=fc), x)
         assert sine_gain(period, f_lo, y[:, 2], n // 2) == pytest.approx(1, abs=0.01)
         assert sine_gain(period, f_hi, y[:, 2], n // 2) < 0.15
 
@@ -112,7 +119,7 @@ def test_filter_minus_3db_at_cutoff(period, fc):
 # --------------------------------------------------------------- saturation
 
 def test_saturation_clips_counts_and_flags():
-    m = FtSensorModel(1e-3, range_force=(10, 20, 30), range_torque=1.5,
+    m = sensor(1e-3, range_force=(10, 20, 30), range_torque=(1.5,) * 3,
                       bias=(0, 0, 5, 0, 0, 0))
     x = np.array([
         [1, 2, 3, 0.1, 0.2, 0.3],        # inside (fz with bias 8)
@@ -130,17 +137,18 @@ def test_saturation_clips_counts_and_flags():
     assert np.array_equal(m.range, [10, 20, 30, 1.5, 1.5, 1.5])
 
 
-def test_no_saturation_with_infinite_range():
-    m = FtSensorModel(1e-3)
-    y, _, sat = run(m, np.full((3, 6), 1e12))
-    assert np.all(y == 1e12) and not sat.any() and m.saturated_samples == 0
+def test_no_saturation_within_the_largest_range():
+    """The range is finite (at most 1e7 N, N*m): inputs up to it pass unclipped."""
+    m = sensor(1e-3, range_force=(1e7,) * 3, range_torque=(1e7,) * 3)
+    y, _, sat = run(m, np.full((3, 6), 1e7))
+    assert np.all(y == 1e7) and not sat.any() and m.saturated_samples == 0
 
 
 # ------------------------------------------------------------- quantisation
 
 def test_quantisation_multiples_and_error():
     res_f, res_t = 0.05, 0.002
-    m = FtSensorModel(1e-3, resolution_force=res_f, resolution_torque=res_t)
+    m = sensor(1e-3, resolution_force=(res_f,) * 3, resolution_torque=(res_t,) * 3)
     x = np.random.default_rng(3).uniform(-50, 50, (5000, 6)) * [1, 1, 1, 0.1, 0.1, 0.1]
     y, _, _ = run(m, x)
     res = np.array([res_f] * 3 + [res_t] * 3)
@@ -151,7 +159,7 @@ def test_quantisation_multiples_and_error():
 
 
 def test_quantisation_stays_within_range():
-    m = FtSensorModel(1e-3, range_force=1.03, resolution_force=0.05)
+    m = sensor(1e-3, range_force=(1.03,) * 3, resolution_force=(0.05,) * 3)
     y = m.measure([1.2, -1.029, 0.3, 0, 0, 0])
     assert np.allclose(y[:3], [1.0, -1.0, 0.3], atol=1e-12)
     assert m.saturated and m.saturations.tolist() == [1, 0, 0, 0, 0, 0]
@@ -174,7 +182,7 @@ def test_tare_removes_bias_keeps_payload_load():
     sigma = np.array([0.5] * 3 + [0.05] * 3)
     n = 400
     comp = FtCompensation(mass, com, np.eye(3) * 0.5, g, inertial=False)
-    m = FtSensorModel(1e-3, bias=bias, noise_force_std=0.5, noise_torque_std=0.05, seed=7)
+    m = sensor(1e-3, bias=bias, noise_force_std=0.5, noise_torque_std=0.05, seed=7)
 
     before = np.mean([m.measure(load) for _ in range(200)], axis=0)
     assert m.tare_status.state == 'idle' and m.tare_samples_remaining == 0
@@ -205,7 +213,7 @@ def test_tare_exact_without_noise_and_naive_tare_removes_the_weight():
     load = resting_payload_load(mass, com, R, g)
     bias = np.array([1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
     comp = FtCompensation(mass, com, np.eye(3), g, inertial=False)
-    m = FtSensorModel(2e-3, bias=bias, cutoff_hz=30.0)
+    m = sensor(2e-3, bias=bias, cutoff_hz=30.0)
     for _ in range(100):
         m.measure(load)
     m.start_tare(10, expected=load)
@@ -221,7 +229,7 @@ def test_tare_exact_without_noise_and_naive_tare_removes_the_weight():
 
 
 def test_tare_offset_applied_from_completing_sample_and_restart():
-    m = FtSensorModel(1e-3, bias=(1, 1, 1, 1, 1, 1))
+    m = sensor(1e-3, bias=(1, 1, 1, 1, 1, 1))
     m.start_tare(3)
     ys = [m.measure(np.zeros(6)) for _ in range(3)]
     assert np.all(ys[0] == 1) and np.all(ys[1] == 1) and np.all(ys[2] == 0)
@@ -237,20 +245,20 @@ def test_tare_offset_applied_from_completing_sample_and_restart():
 def test_decimation_holds_between_new_outputs():
     d = 4
     x = np.arange(30.0)[:, None] * np.array([1, 2, 3, 0.1, 0.2, 0.3])
-    y, new, _ = run(FtSensorModel(1e-3, output_decimation=d), x)
+    y, new, _ = run(sensor(1e-3, output_decimation=d), x)
     assert np.flatnonzero(new).tolist() == list(range(0, 30, d))
     for k in range(30):
         assert np.array_equal(y[k], x[k - k % d])
     # the filter runs at the internal rate: new outputs equal the undecimated ones
     xr = np.random.default_rng(5).standard_normal((200, 6))
-    y1, _, _ = run(FtSensorModel(1e-3, cutoff_hz=40.0), xr)
-    yd, newd, _ = run(FtSensorModel(1e-3, cutoff_hz=40.0, output_decimation=5), xr)
+    y1, _, _ = run(sensor(1e-3, cutoff_hz=40.0), xr)
+    yd, newd, _ = run(sensor(1e-3, cutoff_hz=40.0, output_decimation=5), xr)
     assert np.array_equal(yd[newd], y1[::5])
     assert np.array_equal(yd[6], y1[5])
 
 
 def test_decimation_tare_counts_new_outputs_only():
-    m = FtSensorModel(1e-3, bias=(2, 0, 0, 0, 0, 0), output_decimation=3)
+    m = sensor(1e-3, bias=(2, 0, 0, 0, 0, 0), output_decimation=3)
     m.measure(np.zeros(6))  # sample 0: new
     m.start_tare(2)
     remaining = []
@@ -262,7 +270,7 @@ def test_decimation_tare_counts_new_outputs_only():
 
 
 def test_saturation_flag_follows_internal_samples_when_decimated():
-    m = FtSensorModel(1e-3, range_force=10, output_decimation=3)
+    m = sensor(1e-3, range_force=(10,) * 3, output_decimation=3)
     x = np.zeros((6, 6))
     x[1, 0] = 50  # a held sample
     y, new, sat = run(m, x)
@@ -275,22 +283,22 @@ def test_saturation_flag_follows_internal_samples_when_decimated():
 def test_seeded_noise_reproducible_with_given_std():
     kw = dict(noise_force_std=0.3, noise_torque_std=0.01, bias=(1, 2, 3, 0.1, 0.2, 0.3))
     x = np.zeros((20000, 6))
-    a, _, _ = run(FtSensorModel(1e-3, seed=11, **kw), x)
-    b, _, _ = run(FtSensorModel(1e-3, seed=11, **kw), x)
-    c, _, _ = run(FtSensorModel(1e-3, seed=12, **kw), x)
+    a, _, _ = run(sensor(1e-3, seed=11, **kw), x)
+    b, _, _ = run(sensor(1e-3, seed=11, **kw), x)
+    c, _, _ = run(sensor(1e-3, seed=12, **kw), x)
     assert np.array_equal(a, b)
     assert not np.allclose(a, c)
     std = np.array([0.3] * 3 + [0.01] * 3)
     assert np.all(np.abs(a.std(axis=0) / std - 1) < 0.1)
     assert np.allclose(a.mean(axis=0), kw['bias'], atol=float(5 * 0.3 / math.sqrt(len(x))))
-    m = FtSensorModel(1e-3, seed=11, **kw)
+    m = sensor(1e-3, seed=11, **kw)
     first = [m.measure(np.zeros(6)) for _ in range(5)]
     m.reset()
     assert np.array_equal([m.measure(np.zeros(6)) for _ in range(5)], first)
 
 
 def test_no_noise_by_default():
-    m = FtSensorModel(1e-3)
+    m = sensor(1e-3)
     w = np.array([1.0, -2.0, 3.0, 0.4, -0.5, 0.6])
     for _ in range(10):
         assert np.array_equal(m.measure(w), w)
@@ -299,30 +307,35 @@ def test_no_noise_by_default():
 # ------------------------------------------------------------ bad parameters
 
 @pytest.mark.parametrize('kw, name', [
-    (dict(period=0), 'period'), (dict(period=-1e-3), 'period'),
-    (dict(period=math.nan), 'period'), (dict(period='1e-3'), 'period'),
+    (dict(control_period=0), 'control_period'), (dict(control_period=-1e-3), 'control_period'),
+    (dict(control_period=math.nan), 'control_period'),
+    (dict(control_period='1e-3'), 'control_period'),
     (dict(bias=(0,) * 5), 'bias'), (dict(bias=(0, 0, 0, 0, 0, math.inf)), 'bias'),
     (dict(noise_force_std=-0.1), 'noise_force_std'),
     (dict(noise_torque_std=math.inf), 'noise_torque_std'),
     (dict(cutoff_hz=-1), 'cutoff_hz'), (dict(cutoff_hz=451.0), 'cutoff_hz'),
-    (dict(period=4e-3, cutoff_hz=113.0), 'cutoff_hz'), (dict(cutoff_hz=math.nan), 'cutoff_hz'),
-    (dict(range_force=0), 'range_force'), (dict(range_force=(1, 2)), 'range_force'),
-    (dict(range_torque=-1), 'range_torque'), (dict(range_torque=math.nan), 'range_torque'),
-    (dict(resolution_force=-0.1), 'resolution_force'),
-    (dict(resolution_torque=math.inf), 'resolution_torque'),
+    (dict(control_period=4e-3, cutoff_hz=113.0), 'cutoff_hz'),
+    (dict(cutoff_hz=math.nan), 'cutoff_hz'),
+    (dict(range_force=(0,) * 3), 'range_force'), (dict(range_force=(1, 2)), 'range_force'),
+    (dict(range_force=10), 'range_force'),
+    (dict(range_torque=(-1,) * 3), 'range_torque'),
+    (dict(range_torque=(math.nan,) * 3), 'range_torque'),
+    (dict(range_torque=(math.inf,) * 3), 'range_torque'),
+    (dict(resolution_force=(-0.1,) * 3), 'resolution_force'),
+    (dict(resolution_torque=(math.inf,) * 3), 'resolution_torque'),
     (dict(output_decimation=0), 'output_decimation'),
     (dict(output_decimation=2.5), 'output_decimation'),
     (dict(output_decimation=True), 'output_decimation'),
     (dict(seed=-1), 'seed'), (dict(seed=1.5), 'seed'),
 ])
 def test_bad_parameters_name_themselves(kw, name):
-    kw = dict(dict(period=1e-3), **kw)
-    with pytest.raises(ValueError, match=rf'^{name} must be .*got'):
-        FtSensorModel(kw.pop('period'), **kw)
+    """The config refuses them (ParameterError naming the parameter)."""
+    with pytest.raises(ParameterError, match=rf"^parameter '{name}' = "):
+        FtSensorConfig.from_values(dict(dict(control_period=1e-3), **kw))
 
 
 def test_bad_tare_and_input_arguments():
-    m = FtSensorModel(1e-3)
+    m = sensor(1e-3)
     with pytest.raises(ValueError, match=r'^n_samples must be an integer >= 1'):
         m.start_tare(0)
     with pytest.raises(ValueError, match=r'^expected must be 6 finite'):
@@ -330,16 +343,16 @@ def test_bad_tare_and_input_arguments():
     with pytest.raises(ValueError, match=r'^true_wrench must be 6'):
         m.measure(np.zeros(3))
     # the largest allowed cut-off is accepted
-    assert FtSensorModel(1e-2, cutoff_hz=45.0).cutoff_hz == 45.0
+    assert sensor(1e-2, cutoff_hz=45.0).cutoff_hz == 45.0
 
 
 # ------------------------------------------------------------------ timing
 
 def test_measure_time_per_call():
-    m = FtSensorModel(1e-3, bias=(1, 2, 3, 0.1, 0.2, 0.3), noise_force_std=0.2,
-                      noise_torque_std=0.02, cutoff_hz=100.0, range_force=500,
-                      range_torque=50, resolution_force=0.01, resolution_torque=0.001,
-                      output_decimation=2, seed=1)
+    m = sensor(1e-3, bias=(1, 2, 3, 0.1, 0.2, 0.3), noise_force_std=0.2,
+                      noise_torque_std=0.02, cutoff_hz=100.0, range_force=(500,) * 3,
+                      range_torque=(50,) * 3, resolution_force=(0.01,) * 3,
+                      resolution_torque=(0.001,) * 3, output_decimation=2, seed=1)
     w = np.array([10.0, -20.0, 600.0, 1.0, 2.0, 3.0])  # fz saturates: every branch runs
     m.start_tare(10**9)
     n, best = 5000, math.inf
@@ -357,7 +370,7 @@ def test_measure_time_per_call():
 def test_tare_with_a_per_sample_reference_removes_only_the_bias():
     """The load changes during the tare (the payload moves): subtracting each sample's
     known load leaves exactly the bias as the offset."""
-    m = FtSensorModel(1e-3, bias=(30.0, 0, 0, 0, 2.0, 0))
+    m = sensor(1e-3, bias=(30.0, 0, 0, 0, 2.0, 0))
     m.start_tare(40)
     for k in range(40):
         load = np.array([-28.0 + 0.5 * k, 0, -981.0, 0, 2.5 - 0.1 * k, 0])

@@ -147,3 +147,76 @@ def test_prepare_run_errors_are_run_sim_errors(tmp_path, capsys):
     assert exc.value.code == 2
     assert err.startswith("run_sim: error: argument --duration: invalid float value: 'abc'")
     assert 'usage: prepare_run' not in err
+
+
+# --- the blocks' parameters: one schema with the nodes' ---------------------------------------
+def _block_configs():
+    from oossim_ros.config import blocks
+    return {'arm_plant': blocks.ArmConfig, 'carrier_plant': blocks.CarrierConfig,
+            'ft_sensor_model': blocks.FtSensorConfig, 'delay_model': blocks.DelayConfig}
+
+
+# block parameter -> the node parameter it is (same quantity, another name)
+RENAMED = {('arm_plant', 'backend'): ('robot_plant', 'plant_backend'),
+           ('arm_plant', 'latency_periods'): ('robot_plant', 'arm_latency_periods'),
+           ('arm_plant', 'servo_bandwidth'): ('robot_plant', 'arm_servo_bandwidth'),
+           ('carrier_plant', 'latency_periods'): ('robot_plant', 'carrier_latency_periods'),
+           ('ft_sensor_model', 'cutoff_hz'): ('ft_sensor', 'filter_cutoff')}
+
+
+def test_every_block_parameter_has_description_and_valid_default():
+    from dataclasses import fields
+    from oossim_ros.config.schema import BLOCK_PARAMETERS
+    configs = _block_configs()
+    assert set(configs) == set(BLOCK_PARAMETERS)
+    for block, specs in BLOCK_PARAMETERS.items():
+        assert [f.name for f in fields(configs[block])] == [s.name for s in specs], block
+        for s in specs:
+            assert s.description, (block, s.name)
+            assert s.validate(s.default) == s.default
+        configs[block]()          # the defaults satisfy the constraints between them too
+
+
+def test_block_parameters_have_the_ranges_of_the_node_parameters():
+    """A quantity that is a node's and a block's parameter has one range (the block's Spec is
+    the node's or derived from it); the only block parameter of its name with another range
+    is the blocks' stream seed (a node derives it, e.g. delay_channel seed + 1)."""
+    from oossim_ros.config.schema import BLOCK_PARAMETERS
+    node_specs = [(n, s) for n, specs in NODE_PARAMETERS.items() for s in specs]
+    shared = 0
+    for block, specs in BLOCK_PARAMETERS.items():
+        for s in specs:
+            if (block, s.name) in RENAMED:
+                node, name = RENAMED[block, s.name]
+                same = [t for n, t in node_specs if n == node and t.name == name]
+                assert len(same) == 1
+            else:
+                same = [t for _, t in node_specs if t.name in (s.name, 'measurement_' + s.name)]
+            if s.name == 'seed':
+                continue
+            for t in same:
+                assert (s.min, s.max, s.choices, s.unit) == (t.min, t.max, t.choices, t.unit), \
+                    (block, s.name, t.name)
+                shared += 1
+    assert shared > 40
+
+
+def test_nodes_build_their_blocks_from_their_parameters():
+    from oossim_ros.config.blocks import ArmConfig, CarrierConfig, DelayConfig, FtSensorConfig
+    from oossim_ros.config.schema import defaults
+    rp = {**defaults('robot_plant'), 'plant_backend': 'pinocchio', 'arm_latency_periods': 5,
+          'arm_servo_bandwidth': 12.0, 'carrier_latency_periods': 2, 'contact_stiffness': 3e4,
+          'servo_kp_rot': 5e5}
+    arm, carrier = ArmConfig.from_node(rp), CarrierConfig.from_node(rp)
+    assert (arm.backend, arm.latency_periods, arm.servo_bandwidth) == ('pinocchio', 5, 12.0)
+    assert arm.contact_stiffness == carrier.contact_stiffness == 3e4
+    assert carrier.latency_periods == 2 and carrier.servo_kp_rot == 5e5
+    assert arm.mockup_inertia == carrier.mockup_inertia == tuple(rp['mockup_inertia'])
+    ft = FtSensorConfig.from_node({**defaults('ft_sensor'), 'filter_cutoff': 30.0})
+    assert ft.cutoff_hz == 30.0 and ft.range_force == (2500.0,) * 3
+    assert ft.noise_force_std == 0.0 and ft.seed == 0     # FtCompensation adds the noise
+    dc = {**defaults('delay_channel'), 'measurement_delay_ms': 7.0, 'delay_ms': 3.0}
+    assert DelayConfig.from_node(dc, 'measurement_', 4).delay_ms == 7.0
+    assert DelayConfig.from_node(dc, '', 4).delay_ms == 3.0
+    with pytest.raises(ParameterError, match=r"measurement path\): parameter 'variation_ms'"):
+        prepare_run.check_consistency({'delay_channel': {**dc, 'measurement_variation_ms': 9.0}})

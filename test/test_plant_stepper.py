@@ -65,13 +65,13 @@ def make(plant, depth=0, steps=60, timing='lockstep', **cfg):
 
 
 def carrier(latency=3):
-    p = CarrierPlant(control_period=T, latency_periods=latency)
+    p = CarrierPlant.from_params(control_period=T, latency_periods=latency)
     p.set_velocity(TWIST0)
     return p
 
 
 def arm():
-    p = ArmPlant(control_period=T)
+    p = ArmPlant.from_params(control_period=T)
     p.set_velocity(TWIST0)
     return p
 

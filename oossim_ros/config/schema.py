@@ -1,7 +1,11 @@
-"""Every node's parameters: name, default, description, allowed range. Pure (no ROS).
+"""Every node's and every block's parameters: name, default, description, allowed range.
+Pure (no ROS).
 
-The nodes declare these through rclpy; ``scripts/run_sim.sh`` validates overrides
-against the same table before anything starts.
+The nodes declare ``NODE_PARAMETERS`` through rclpy; ``scripts/run_sim.sh`` validates
+overrides against the same table before anything starts. ``BLOCK_PARAMETERS`` are what
+the blocks (plants, FT sensor model, delay model) take, as typed configs
+(``config.blocks``); a quantity that is both a node and a block parameter has one Spec
+(the same object, or one derived from it: renamed, another default, per axis).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ class Spec:
     length: int | None = None      # exact length of an array parameter
     unit: str = ''
     live: bool = False             # may change during a run (ros2 param set), at a step
+    optional: bool = False         # None allowed (the block then derives the value)
 
     def allowed(self) -> str:
         if self.choices:
@@ -43,7 +48,8 @@ class Spec:
             lo = '-inf' if self.min is None else fmt(self.min)
             hi = 'inf' if self.max is None else fmt(self.max)
             parts.append(f'in [{lo}, {hi}]' + (f' {self.unit}' if self.unit else ''))
-        return ', '.join(parts) or self.type
+        text = ', '.join(parts) or self.type
+        return 'None or ' + text if self.optional else text
 
     def validate(self, value: Any, node: str = '') -> Any:
         """Return the value coerced to the spec's type or raise ParameterError."""
@@ -63,6 +69,8 @@ class Spec:
                 raise fail('is out of range')
             return int(v) if integer else float(v)
 
+        if value is None and self.optional:
+            return None
         if self.type == DOUBLE:
             return number(value, False)
         if self.type == INT:
@@ -110,27 +118,29 @@ def live(spec: Spec) -> Spec:
     return dataclasses.replace(spec, live=True)
 
 
+# One delay path (delay_line.DelayModel); delay_channel has two, its parameters derived
+# from these (prefixed, described as the path).
+DELAY_PATH = [
+    _d('delay_ms', 0.0, 'mean delay; mu = round(delay/T) samples (a change is reached one '
+       'sample per step)', 0, 5000, 'ms'),
+    _d('variation_ms', 0.0, 'amplitude of the time-varying delay (<= delay_ms)', 0, 5000, 'ms'),
+    _s('variation_kind', 'none', 'how the delay varies', ['none', 'sine', 'random']),
+    _d('variation_period', 1.0, 'period of the variation', 1e-3, 1e5, 's'),
+    _d('jitter_ms', 0.0, 'per-message random extra delay, up to', 0, 5000, 'ms'),
+    _d('loss_probability', 0.0, 'probability a message is lost (the receiver holds the last '
+       'one)', 0, 0.99),
+    _d('loss_burst_length', 0.0, 'mean burst of losses (0: independent)', 0, 1e4, 'messages'),
+    _s('initial_fill', 'first', 'output before the first arrival: the first input or zeros',
+       ['first', 'zero']),
+]
+DELAY_LIVE = ('delay_ms', 'variation_ms', 'jitter_ms', 'loss_probability', 'loss_burst_length')
+
+
 def _delay_path(prefix: str, what: str) -> list[Spec]:
-    """Parameters of one delay model (see delay_line.DelayModel); the command path's
-    delay, variation, jitter and loss are live."""
-    on = live if not prefix else (lambda s: s)
-    return [
-        on(_d(prefix + 'delay_ms', 0.0, f'{what}: mean delay; mu = round(delay/T) samples (a '
-              'change is reached one sample per step)', 0, 5000, 'ms')),
-        on(_d(prefix + 'variation_ms', 0.0, f'{what}: amplitude of the time-varying delay '
-              '(<= delay_ms)', 0, 5000, 'ms')),
-        _s(prefix + 'variation_kind', 'none', f'{what}: how the delay varies',
-           ['none', 'sine', 'random']),
-        _d(prefix + 'variation_period', 1.0, f'{what}: period of the variation', 1e-3, 1e5, 's'),
-        on(_d(prefix + 'jitter_ms', 0.0, f'{what}: per-message random extra delay, up to',
-              0, 5000, 'ms')),
-        on(_d(prefix + 'loss_probability', 0.0, f'{what}: probability a message is lost '
-              '(the receiver holds the last one)', 0, 0.99)),
-        on(_d(prefix + 'loss_burst_length', 0.0, f'{what}: mean burst of losses '
-              '(0: independent)', 0, 1e4, 'messages')),
-        _s(prefix + 'initial_fill', 'first', f'{what}: output before the first arrival: '
-           'the first input or zeros', ['first', 'zero']),
-    ]
+    """delay_channel's parameters of one path; the command path's delay, variation, jitter
+    and loss are live."""
+    return [dataclasses.replace(s, name=prefix + s.name, description=f'{what}: {s.description}',
+                                live=not prefix and s.name in DELAY_LIVE) for s in DELAY_PATH]
 
 
 CONTROL_PERIOD = _d('control_period', 0.001, 'sample time T of the loop', 1e-4, 0.1, 's')
@@ -149,6 +159,56 @@ INPUT_DEPTH = _i('input_depth', 0, 'history depth of the loop inputs; 0: by the 
 DIAG_PERIOD = _d('diagnostics_period', 1.0, 'period of the diagnostics message (message time)',
                  0.01, 60, 's')
 
+# ft_sensor parameters of its sensor model (FT_SENSOR_MODEL)
+BIAS = live(_v('bias', [0.0] * 6, 'sensor bias added to the raw wrench (removed by ~/tare)',
+               -1e4, 1e4))
+NOISE_FORCE_STD = live(_d('noise_force_std', 0.2, 'standard deviation of the Gaussian force '
+                          'noise', 0, 1e3, 'N'))
+NOISE_TORQUE_STD = live(_d('noise_torque_std', 0.02, 'standard deviation of the Gaussian torque '
+                           'noise', 0, 1e3, 'N*m'))
+FILTER_CUTOFF = _d('filter_cutoff', 0.0, "cut-off of the sensor's 2nd-order Butterworth low-pass "
+                   '(0: off; at most 0.45/T)', 0, 1e5, 'Hz')
+RANGE_FORCE = _d('range_force', 2500.0, 'measuring range per force axis (saturation beyond)',
+                 1e-3, 1e7, 'N')
+RANGE_TORQUE = _d('range_torque', 400.0, 'measuring range per torque axis', 1e-3, 1e7, 'N*m')
+RESOLUTION_FORCE = _d('resolution_force', 0.0, 'quantisation step of the force (0: off)', 0, 1e3,
+                      'N')
+RESOLUTION_TORQUE = _d('resolution_torque', 0.0, 'quantisation step of the torque (0: off)', 0,
+                       1e3, 'N*m')
+OUTPUT_DECIMATION = _i('output_decimation', 1, 'a new sensor sample every d control periods '
+                       '(held between)', 1, 1000)
+
+# robot_plant parameters of its plant (ARM_PLANT, CARRIER_PLANT)
+PLANT_BACKEND = _s('plant_backend', 'mujoco', 'physics of the arm: mujoco (full contact) or '
+                   'pinocchio (ABA + compliant contact)', ['mujoco', 'pinocchio'])
+ARM_LATENCY = _i('arm_latency_periods', 3, "arm: the robot controller's interpolation latency",
+                 0, 100)
+ARM_SERVO_BANDWIDTH = _d('arm_servo_bandwidth', 10.0, 'arm: joint position-loop bandwidth', 0.1,
+                         200, 'Hz')
+CARRIER_LATENCY = _i('carrier_latency_periods', 0, "carrier: the controller's command latency "
+                     '(0: the near-ideal carrier of the known-answer tests)', 0, 100)
+SUBSTEPS = _i('substeps', 2, 'physics steps per control period', 1, 100)
+MOCKUP_MASS = _d('mockup_mass', 100.0, 'mock-up mass', 1e-3, 1e4, 'kg')
+MOCKUP_INERTIA = _v('mockup_inertia', [6.0, 0, 0, 0, 6.0, 0, 0, 0, 6.0],
+                    'mock-up inertia about its centre of mass, sensor frame, row-major 3x3',
+                    -1e5, 1e5, 'kg*m^2')
+MOCKUP_COM = _v('mockup_com', [0.0, 0.0, -0.3], 'mock-up centre of mass in the sensor frame',
+                -5, 5, 'm')
+MOCKUP_SIZE = _v('mockup_size', [0.6, 0.6, 0.6], 'mock-up box edge lengths', 0.01, 10, 'm')
+PLANT_INITIAL_POSITION = _v('initial_position', [1.35, 0.0, 1.5], 'initial FT sensor origin '
+                            '(world)', -100, 100, 'm')
+PLANT_INITIAL_ORIENTATION = _v('initial_orientation', [1.0, 0.0, 0.0, 0.0],
+                               'initial sensor attitude quaternion w, x, y, z', -1, 1)
+CONTACT_ENABLED = _b('contact_enabled', True, 'place the contact object (a wall facing -x)')
+CONTACT_POSITION = _d('contact_position', 1.665, 'x of the contact object face (world)', -100,
+                      100, 'm')
+CONTACT_STIFFNESS = live(_d('contact_stiffness', 2e4, 'contact stiffness', 1.0, 1e8, 'N/m'))
+CONTACT_DAMPING = live(_d('contact_damping', 50.0, 'contact damping', 0.0, 1e6, 'N*s/m'))
+SERVO_KP_LIN = _d('servo_kp_lin', 3e6, 'translational servo stiffness', 1.0, 1e10, 'N/m')
+SERVO_KD_LIN = _d('servo_kd_lin', 4e4, 'translational servo damping', 0.0, 1e9, 'N*s/m')
+SERVO_KP_ROT = _d('servo_kp_rot', 6e5, 'rotational servo stiffness', 1.0, 1e10, 'N*m/rad')
+SERVO_KD_ROT = _d('servo_kd_rot', 8e3, 'rotational servo damping', 0.0, 1e9, 'N*m*s/rad')
+
 NODE_PARAMETERS: dict[str, list[Spec]] = {
     'ft_sensor': [
         *GRAPH, GRAVITY, DIAG_PERIOD, INPUT_DEPTH,
@@ -160,22 +220,8 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'kg*m^2'),
         _b('compensate_inertia', True,
            "remove the payload's inertial load (from the sensor frame's measured motion)"),
-        live(_d('noise_force_std', 0.2, 'standard deviation of the Gaussian force noise', 0,
-                1e3, 'N')),
-        live(_d('noise_torque_std', 0.02, 'standard deviation of the Gaussian torque noise',
-                0, 1e3, 'N*m')),
-        live(_v('bias', [0.0] * 6, 'sensor bias added to the raw wrench (removed by ~/tare)',
-                -1e4, 1e4)),
-        _d('filter_cutoff', 0.0, "cut-off of the sensor's 2nd-order Butterworth low-pass "
-           '(0: off; at most 0.45/T)', 0, 1e5, 'Hz'),
-        _d('range_force', 2500.0, 'measuring range per force axis (saturation beyond)',
-           1e-3, 1e7, 'N'),
-        _d('range_torque', 400.0, 'measuring range per torque axis', 1e-3, 1e7, 'N*m'),
-        _d('resolution_force', 0.0, 'quantisation step of the force (0: off)', 0, 1e3, 'N'),
-        _d('resolution_torque', 0.0, 'quantisation step of the torque (0: off)', 0, 1e3,
-           'N*m'),
-        _i('output_decimation', 1, 'a new sensor sample every d control periods (held between)',
-           1, 1000),
+        NOISE_FORCE_STD, NOISE_TORQUE_STD, BIAS, FILTER_CUTOFF, RANGE_FORCE, RANGE_TORQUE,
+        RESOLUTION_FORCE, RESOLUTION_TORQUE, OUTPUT_DECIMATION,
         _i('tare_samples', 100, 'samples averaged by the ~/tare service', 1, 100000),
     ],
     'satellite_dynamics': [
@@ -234,18 +280,12 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         *GRAPH, DIAG_PERIOD, INPUT_DEPTH,
         _s('plant', 'arm', 'the robot: carrier (6-DoF position-servoed mechanism) or arm '
            '(KR-120-class 6-axis arm with DC-motor joint servos)', ['carrier', 'arm']),
-        _s('plant_backend', 'mujoco', 'physics of the arm: mujoco (full contact) or pinocchio '
-           '(ABA + compliant contact)', ['mujoco', 'pinocchio']),
-        _i('arm_latency_periods', 3, "arm: the robot controller's interpolation latency",
-           0, 100),
-        _d('arm_servo_bandwidth', 10.0, 'arm: joint position-loop bandwidth', 0.1, 200, 'Hz'),
-        _i('carrier_latency_periods', 0, "carrier: the controller's command latency (0: the "
-           'near-ideal carrier of the known-answer tests)', 0, 100),
+        PLANT_BACKEND, ARM_LATENCY, ARM_SERVO_BANDWIDTH, CARRIER_LATENCY,
         _i('pipeline_depth', -1, 'lockstep: steps the plant may run ahead of the commands, at '
            'most the latency periods L of the plant (-1: L; 0: sequential); the data are '
            'identical at every depth', -1, 100),
         _d('duration', 2.0, 'simulated duration of the run; 0 runs until stopped', 0, 1e6, 's'),
-        _i('substeps', 2, 'physics steps per control period', 1, 100),
+        SUBSTEPS,
         _d('lockstep_timeout', 0.5, 'wall time to wait for a step command before re-sending it '
            '(a loss; a loop slower than this for a moment, e.g. CPU taken by a process '
            'starting, is answered from cache and changes nothing)',
@@ -271,28 +311,14 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'comma-separated node names to wait for before step 0 (empty: none)'),
         _v('initial_twist', [0.0] * 6, 'initial twist of the mock-up COM: linear velocity '
            '(world), angular velocity (world axes); the run starts in steady motion', -100, 100),
-        _d('mockup_mass', 100.0, 'mock-up mass', 1e-3, 1e4, 'kg'),
-        _v('mockup_inertia', [6.0, 0, 0, 0, 6.0, 0, 0, 0, 6.0],
-           'mock-up inertia about its centre of mass, sensor frame, row-major 3x3',
-           -1e5, 1e5, 'kg*m^2'),
-        _v('mockup_com', [0.0, 0.0, -0.3], 'mock-up centre of mass in the sensor frame',
-           -5, 5, 'm'),
-        _v('mockup_size', [0.6, 0.6, 0.6], 'mock-up box edge lengths', 0.01, 10, 'm'),
-        _v('initial_position', [1.35, 0.0, 1.5], 'initial FT sensor origin (world)', -100, 100, 'm'),
-        _v('initial_orientation', [1.0, 0.0, 0.0, 0.0],
-           'initial sensor attitude quaternion w, x, y, z', -1, 1),
-        _b('contact_enabled', True, 'place the contact object (a wall facing -x)'),
-        _d('contact_position', 1.665, 'x of the contact object face (world)', -100, 100, 'm'),
-        live(_d('contact_stiffness', 2e4, 'contact stiffness', 1.0, 1e8, 'N/m')),
-        live(_d('contact_damping', 50.0, 'contact damping', 0.0, 1e6, 'N*s/m')),
+        MOCKUP_MASS, MOCKUP_INERTIA, MOCKUP_COM, MOCKUP_SIZE, PLANT_INITIAL_POSITION,
+        PLANT_INITIAL_ORIENTATION, CONTACT_ENABLED, CONTACT_POSITION, CONTACT_STIFFNESS,
+        CONTACT_DAMPING,
         Spec('push_schedule', DOUBLE_ARRAY, [0.0] * 8,
              'scripted pushes on the mock-up COM, groups of (start s, duration s, fx, fy, fz, '
              'tx, ty, tz) in world axes; duration 0: none', -1e5, 1e5),
         _s('push_profile', 'constant', 'shape of every push', ['constant', 'half_sine']),
-        _d('servo_kp_lin', 3e6, 'translational servo stiffness', 1.0, 1e10, 'N/m'),
-        _d('servo_kd_lin', 4e4, 'translational servo damping', 0.0, 1e9, 'N*s/m'),
-        _d('servo_kp_rot', 6e5, 'rotational servo stiffness', 1.0, 1e10, 'N*m/rad'),
-        _d('servo_kd_rot', 8e3, 'rotational servo damping', 0.0, 1e9, 'N*m*s/rad'),
+        SERVO_KP_LIN, SERVO_KD_LIN, SERVO_KP_ROT, SERVO_KD_ROT,
     ],
     'recorder': [
         *GRAPH,
@@ -302,6 +328,94 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _d('flush_interval', 0.5, 'the bag on disk is at most this old (wall time)', 0.01, 10, 's'),
         _s('topics', '', 'comma-separated topics to record (empty: the whole graph)'),
     ],
+}
+
+
+# --- the blocks' parameters (typed configs of them: config.blocks) --------------------------
+def _optional(name, n, description, lo, hi, unit=''):
+    """n values, or None: derived by the block (the description says how)."""
+    return Spec(name, DOUBLE_ARRAY, None, description, lo, hi, length=n, unit=unit,
+                optional=True)
+
+
+def _per_axis(spec: Spec) -> Spec:
+    """The scalar ``spec`` as 3 values, one per axis x, y, z (same range)."""
+    return dataclasses.replace(spec, type=DOUBLE_ARRAY, default=[spec.default] * 3, length=3,
+                               description=spec.description + ' (x, y, z)')
+
+
+STREAM_SEED = _i('seed', 0, "seed of the block's random streams (a node derives it from the "
+                 "graph's seed)", 0, None)
+BOX_INERTIA = dataclasses.replace(MOCKUP_INERTIA, default=None, optional=True,
+                                  description=MOCKUP_INERTIA.description + '; None: a uniform box')
+
+ARM_PLANT: list[Spec] = [
+    dataclasses.replace(PLANT_BACKEND, name='backend'),
+    CONTROL_PERIOD, SUBSTEPS, MOCKUP_MASS, MOCKUP_SIZE, MOCKUP_COM, BOX_INERTIA,
+    CONTACT_ENABLED, CONTACT_POSITION, CONTACT_STIFFNESS, CONTACT_DAMPING,
+    PLANT_INITIAL_POSITION, PLANT_INITIAL_ORIENTATION,
+    _v('initial_joints', [0.0, -math.pi / 2, math.pi / 2, 0.0, math.pi / 2, 0.0],
+       'IK seed of the initial pose (KUKA HOME with A5 = 90 deg, flange down: '
+       'description.FLANGE_DOWN)', -10, 10, 'rad'),
+    dataclasses.replace(ARM_LATENCY, name='latency_periods'),
+    dataclasses.replace(ARM_SERVO_BANDWIDTH, name='servo_bandwidth'),
+    _d('servo_damping', 1.0, 'damping ratio of the designed joint position-loop poles', 0.01, 10),
+    _optional('servo_kp', 6, 'joint position gains (None: designed from servo_bandwidth)',
+              0, 1e9, 'V/rad'),
+    _optional('servo_kd', 6, 'joint velocity gains, > -Ke*N (None: designed)', -1e9, 1e9,
+              'V*s/rad'),
+    _b('gravity_feedforward', True, 'voltage feed-forward R*i of the nominal gravity torque at '
+       'the target'),
+    _b('friction_feedforward', True, 'voltage feed-forward of the friction model at the target '
+       'speed'),
+    _optional('joint_lower', 6, "lower joint limits (None: the description's ranges)", -20, 20,
+              'rad'),
+    _optional('joint_upper', 6, "upper joint limits (None: the description's ranges)", -20, 20,
+              'rad'),
+    _optional('joint_velocity_limit', 6, "joint speed limits (None: the description's rated "
+              'speeds)', 1e-3, 100, 'rad/s'),
+    _v('workspace_min', [0.7, -1.2, 0.6], 'lower corner of the box the set-point of S is kept in',
+       -100, 100, 'm'),
+    _v('workspace_max', [2.3, 1.2, 2.2], 'upper corner of that box', -100, 100, 'm'),
+    _d('joint_margin', math.radians(1.0), 'joint targets are kept this far inside the joint '
+       'range', 0, 0.5, 'rad'),
+    _d('velocity_scale', 1.0, 'fraction of the joint speed limits allowed to the IK', 0.01, 1),
+    _d('ik_damping', 0.05, 'largest damping lambda of the damped least squares (near a '
+       'singularity)', 0, 10),
+    _d('ik_manipulability_threshold', 0.1, 'the IK damps below this manipulability, relative to '
+       'the initial pose', 0, 1),
+]
+
+CARRIER_PLANT: list[Spec] = [
+    CONTROL_PERIOD, SUBSTEPS, MOCKUP_MASS, MOCKUP_SIZE, MOCKUP_COM, BOX_INERTIA,
+    CONTACT_ENABLED, dataclasses.replace(CONTACT_POSITION, default=0.315),
+    CONTACT_STIFFNESS, CONTACT_DAMPING, SERVO_KP_LIN, SERVO_KD_LIN, SERVO_KP_ROT, SERVO_KD_ROT,
+    dataclasses.replace(PLANT_INITIAL_POSITION, default=[0.0, 0.0, 1.5]),
+    PLANT_INITIAL_ORIENTATION,
+    dataclasses.replace(CARRIER_LATENCY, name='latency_periods'),
+]
+
+FT_SENSOR_MODEL: list[Spec] = [
+    CONTROL_PERIOD, BIAS,
+    # the sensor's own noise stage; ft_sensor adds its noise in FtCompensation instead
+    dataclasses.replace(NOISE_FORCE_STD, default=0.0),
+    dataclasses.replace(NOISE_TORQUE_STD, default=0.0),
+    dataclasses.replace(FILTER_CUTOFF, name='cutoff_hz'),
+    _per_axis(RANGE_FORCE), _per_axis(RANGE_TORQUE),
+    _per_axis(RESOLUTION_FORCE), _per_axis(RESOLUTION_TORQUE),
+    OUTPUT_DECIMATION, STREAM_SEED,
+]
+
+DELAY_MODEL: list[Spec] = [
+    CONTROL_PERIOD, *DELAY_PATH,
+    _s('jitter_kind', 'uniform', 'distribution of the jitter: uniform, or normal (mean J/2, '
+       'sigma J/4, truncated to 0..J)', ['uniform', 'normal']),
+    STREAM_SEED,
+]
+
+BLOCK_PARAMETERS: dict[str, list[Spec]] = {
+    'arm_plant': ARM_PLANT, 'carrier_plant': CARRIER_PLANT,
+    'ft_sensor_model': FT_SENSOR_MODEL, 'delay_model': DELAY_MODEL,
 }
 
 

@@ -10,6 +10,7 @@ from oossim_ros.blocks import rotation
 from oossim_ros.wire import topics
 from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
 from oossim_ros.blocks.ft_sensor.sensor_model import FtSensorModel
+from oossim_ros.config.blocks import FtSensorConfig
 from oossim_ros.ros import messages
 from oossim_ros.ros.runtime import run
 from oossim_ros.ros.step_node import StepNode
@@ -23,12 +24,7 @@ class FtSensorNode(StepNode):
                                     np.reshape(p['payload_inertia'], (3, 3)), p['gravity'],
                                     p['compensate_inertia'],
                                     p['noise_force_std'], p['noise_torque_std'], p['seed'])
-        self.sensor = FtSensorModel(p['control_period'], bias=p['bias'],
-                                    cutoff_hz=p['filter_cutoff'], range_force=p['range_force'],
-                                    range_torque=p['range_torque'],
-                                    resolution_force=p['resolution_force'],
-                                    resolution_torque=p['resolution_torque'],
-                                    output_decimation=p['output_decimation'])
+        self.sensor = FtSensorModel(FtSensorConfig.from_node(p))
         self.wire()
         self.create_service(Trigger, '~/tare', self._on_tare)
 

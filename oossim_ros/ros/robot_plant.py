@@ -17,6 +17,7 @@ from oossim_ros.wire import cdr, topics
 from oossim_ros.blocks import rotation
 from oossim_ros.blocks.robot.arm.plant import ArmPlant
 from oossim_ros.blocks.robot.carrier import CarrierPlant
+from oossim_ros.config.blocks import ArmConfig, CarrierConfig
 from oossim_ros.blocks.robot.stepper import PlantStepper, StepperConfig
 from oossim_ros.blocks.robot.pushes import PushSchedule
 from oossim_ros.blocks.robot.safety import SafetyLimits
@@ -26,24 +27,16 @@ from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
 from oossim_ros.ros.middleware.startup import SETTLE_S, StartupGate
 
 _TOPICS = {t.name: t for t in loop.ALL}
-PLANT_KEYS = ('control_period', 'substeps', 'mockup_mass', 'mockup_com', 'mockup_size',
-              'contact_enabled', 'contact_position', 'contact_stiffness', 'contact_damping',
-              'initial_position', 'initial_orientation')
-CARRIER_KEYS = ('servo_kp_lin', 'servo_kd_lin', 'servo_kp_rot', 'servo_kd_rot')
 
 
 class RobotPlantNode(OossimNode):
     def __init__(self):
         super().__init__('robot_plant')
         p = self.p
-        kw = {k: p[k] for k in PLANT_KEYS}
-        kw['mockup_inertia'] = np.reshape(p['mockup_inertia'], (3, 3)).tolist()
         if p['plant'] == 'arm':
-            self.plant = ArmPlant(backend=p['plant_backend'], latency_periods=p[
-                'arm_latency_periods'], servo_bandwidth=p['arm_servo_bandwidth'], **kw)
+            self.plant = ArmPlant(ArmConfig.from_node(p))
         else:
-            self.plant = CarrierPlant(**kw, **{k: p[k] for k in CARRIER_KEYS},
-                                      latency_periods=p['carrier_latency_periods'])
+            self.plant = CarrierPlant(CarrierConfig.from_node(p))
         initial = np.asarray(p['initial_twist'], float)
         _, quat = self.plant.tcp_pose()
         self.plant.set_velocity(com_to_sensor(initial, rotation.to_matrix(quat) @

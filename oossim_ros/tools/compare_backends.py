@@ -102,7 +102,7 @@ def free_motion(backend: str, duration: float = 1.5, push: bool = True, **kw
                 ) -> dict[str, np.ndarray]:
     """The free-motion scenario; with ``push`` a 20 N/10 N push (and 2 N·m/1 N·m) on the
     COM during 0.4–0.7 s, i.e. while the mock-up accelerates."""
-    p = ArmPlant(backend=backend, contact_enabled=False, **kw)
+    p = ArmPlant.from_params(backend=backend, contact_enabled=False, **kw)
     T = p.control_period
     pushes = (lambda k: FREE_PUSH if 0.4 <= k * T < 0.7 else np.zeros(6)) if push else None
     return record(p, lambda k: free_profile(k * T), int(round(duration / T)), compensator(p),
@@ -111,7 +111,7 @@ def free_motion(backend: str, duration: float = 1.5, push: bool = True, **kw
 
 def contact(backend: str, speed: float = 0.05, approach: float = 0.8, hold: float = 0.4,
             **kw) -> dict[str, np.ndarray]:
-    p = ArmPlant(backend=backend, **kw)
+    p = ArmPlant.from_params(backend=backend, **kw)
     T = p.control_period
     n_in = int(round(approach / T))
     cmd = np.array([speed, 0, 0, 0, 0, 0])
@@ -123,7 +123,7 @@ def vibration(backend: str, kp: float = 200.0, kd: float = 2.0, mode: str = 'alt
               duration: float = 1.0, joint: int = VIB_JOINT, **kw) -> dict[str, float]:
     """Joint ``joint`` commanded q0 ± 50° every step ('alternate') or q0 + 50° ('slew'),
     PD on the armature voltage with (kp, kd)."""
-    p = ArmPlant(backend=backend, contact_enabled=False, **kw)
+    p = ArmPlant.from_params(backend=backend, contact_enabled=False, **kw)
     p.motors.kp[joint], p.motors.kd[joint] = kp, kd
     q0 = p.joint_positions()
     qd, volt, cur = [], [], []
@@ -151,7 +151,7 @@ def twist_response(backend: str, axis: int = 0, amplitude: float = 0.01, **kw
     """Commanded vs achieved twist of S along ``axis``: step delay (50 % of a velocity
     step, ms), overshoot, and a multisine frequency response (1–60 Hz, 1 s period after a
     0.5 s run-in): gain, phase delay, −3 dB bandwidth (Hz)."""
-    p = ArmPlant(backend=backend, contact_enabled=False, **kw)
+    p = ArmPlant.from_params(backend=backend, contact_enabled=False, **kw)
     T = p.control_period
     n = int(round(0.2 / T))
     cmd = np.zeros(6)
@@ -160,7 +160,7 @@ def twist_response(backend: str, axis: int = 0, amplitude: float = 0.01, **kw
     t = (np.arange(n) + 1) * T
     i = int(np.argmax(y >= 0.5))
     t50 = t[i - 1] + (0.5 - y[i - 1]) / (y[i] - y[i - 1]) * T
-    p = ArmPlant(backend=backend, contact_enabled=False, **kw)
+    p = ArmPlant.from_params(backend=backend, contact_enabled=False, **kw)
     freqs = np.array([1, 2, 3, 5, 8, 12, 16, 20, 25, 30, 40, 50, 60])
     phase0 = np.pi * np.arange(freqs.size) ** 2 / freqs.size      # Schroeder phases
     m, run_in = int(round(1.0 / T)), int(round(0.5 / T))

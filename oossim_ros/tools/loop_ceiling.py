@@ -12,7 +12,7 @@ import numpy as np
 from oossim_ros.blocks import rotation
 from oossim_ros.blocks.robot.arm.plant import ArmPlant
 from oossim_ros.blocks.robot.carrier import CarrierPlant
-from oossim_ros.blocks.delay.delay_line import delay_model_from_params
+from oossim_ros.blocks.delay.delay_line import DelayModel
 from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
 from oossim_ros.blocks.passivity.controller import PassivityController
 from oossim_ros.blocks.satellite.rigid_body import RigidBody
@@ -22,13 +22,12 @@ from oossim_ros.blocks.twist_transport import com_to_sensor, sensor_to_com
 def ceiling_steps_per_second(steps: int = 3000, period: float = 1e-3,
                              plant_kind: str = 'arm') -> float:
     twist0 = np.array([0.05, 0, 0, 0, 0, 0])
-    plant = (ArmPlant if plant_kind == 'arm' else CarrierPlant)(control_period=period,
-                                                                contact_position=1.665,
-                                                                initial_position=(1.35, 0, 1.5))
+    plant = (ArmPlant if plant_kind == 'arm' else CarrierPlant).from_params(
+        control_period=period, contact_position=1.665, initial_position=(1.35, 0, 1.5))
     plant.set_velocity(twist0)
     ft = FtCompensation(100.0, [0, 0, -0.3], np.eye(3) * 6.0, [0, 0, -9.81], True, 0.2, 0.02)
     body = RigidBody(100.0, np.eye(3) * 6.0, [1.35, 0, 1.2], [1, 0, 0, 0], twist0)
-    delay = delay_model_from_params(period, 0.0)
+    delay = DelayModel.from_params(control_period=period)
     pc = PassivityController(period, 'standard', observer='channel')
     r_com = np.array([0, 0, -0.3])
     t0 = time.perf_counter()

@@ -3,17 +3,18 @@
 ``DelayLine``: constant delay, at step k output the input of step k−µ.
 
 ``DelayModel``: one input and one output per step k, with what each option
-models in OOS-SIM:
+models in OOS-SIM (a ``DelayConfig``, in ms and s; the model runs in samples,
+x samples = round(x/T)):
 
-* constant delay µ0 (``delay``): robot interpolation latency and the
+* constant delay µ0 (``delay_ms``): robot interpolation latency and the
   controller cycle, the same every sample (exactly ``DelayLine``);
-* time-varying delay µ(k) = µ0 + d(k), |d| ≤ A (``variation``): a space link
+* time-varying delay µ(k) = µ0 + d(k), |d| ≤ A (``variation_ms``): a space link
   or a shared network whose latency drifts. ``'sine'``:
-  d = round(A·sin(2πk/P)). ``'random'``: bounded random walk x(k) =
-  x(k−1) + s·U(−1, 1), reflected at ±A, d = round(x); the default step
+  d = round(A·sin(2πk/P)) (P: ``variation_period``). ``'random'``: bounded random walk x(k) =
+  x(k−1) + s·U(−1, 1), reflected at ±A, d = round(x); the step
   s = A·√(3/P) makes the walk's RMS excursion over one period P equal A;
-* jitter: a per-message extra delay 0…J samples (``jitter``), bus or network
-  jitter; ``'uniform'`` or ``'normal'`` (Gaussian, mean J/2, σ J/4,
+* jitter: a per-message extra delay 0…J samples (``jitter_ms``), bus or network
+  jitter; ``jitter_kind`` ``'uniform'`` or ``'normal'`` (Gaussian, mean J/2, σ J/4,
   truncated to 0…J);
 * message loss with probability p (``loss_probability``): dropped packets.
   ``loss_burst_length`` L = 0: independent losses; L ≥ 1: Gilbert–Elliott
@@ -33,15 +34,23 @@ draw from independent streams spawned from ``seed``: deterministic per seed.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 
 import numpy as np
 
+from oossim_ros.config.blocks import DelayConfig
+from oossim_ros.config.schema import ParameterError
+
 
 def delay_samples(delay_s: float, period_s: float) -> int:
     """µ = round(delay / T)."""
     return int(round(delay_s / period_s))
+
+
+def _samples(ms: float, period_s: float) -> int:
+    return int(round(ms * 1e-3 / period_s))
 
 
 class DelayLine:
@@ -67,25 +76,6 @@ class DelayLine:
         return self._queue.popleft()
 
 
-VARIATION_KINDS = ('none', 'sine', 'random')
-JITTER_KINDS = ('uniform', 'normal')
-FILLS = ('first', 'zero')
-
-
-def _require(ok: bool, name: str, allowed: str, value: object) -> None:
-    if not ok:
-        raise ValueError(f'{name} must be {allowed}, got {value!r}')
-
-
-def _is_int(x: object) -> bool:
-    return isinstance(x, (int, np.integer)) and not isinstance(x, bool)
-
-
-def _is_real(x: object) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool) \
-        and math.isfinite(x)
-
-
 class _Draws:
     """Scalar draws from a Generator, taken in blocks (fast per step)."""
 
@@ -103,45 +93,22 @@ class _Draws:
 
 
 class DelayModel:
-    """Delay channel with drift, jitter and loss (all in samples; see module doc)."""
+    """Delay channel with drift, jitter and loss (see the module docstring)."""
 
-    def __init__(self, delay: int, *, variation: int = 0, variation_kind: str = 'none',
-                 variation_period: int = 1000, variation_step: float | None = None,
-                 jitter: int = 0, jitter_kind: str = 'uniform',
-                 loss_probability: float = 0.0, loss_burst_length: float = 0.0,
-                 fill: str = 'first', seed: int = 0):
-        _require(_is_int(delay) and delay >= 0, 'delay', 'an integer >= 0 (samples)', delay)
-        _require(_is_int(variation) and 0 <= variation <= delay, 'variation',
-                 f'an integer in [0, delay={delay}] (samples)', variation)
-        _require(variation_kind in VARIATION_KINDS, 'variation_kind',
-                 f'one of {VARIATION_KINDS}', variation_kind)
-        _require(variation_kind != 'none' or variation == 0, 'variation_kind',
-                 "'sine' or 'random' when variation > 0", variation_kind)
-        _require(_is_int(variation_period) and variation_period >= 2, 'variation_period',
-                 'an integer >= 2 (samples)', variation_period)
-        if variation_step is None:
-            variation_step = variation * math.sqrt(3.0 / variation_period)
-        _require(_is_real(variation_step) and variation_step >= 0, 'variation_step',
-                 'a finite number >= 0 (samples per step)', variation_step)
-        _require(_is_int(jitter) and jitter >= 0, 'jitter', 'an integer >= 0 (samples)', jitter)
-        _require(jitter_kind in JITTER_KINDS, 'jitter_kind', f'one of {JITTER_KINDS}', jitter_kind)
-        p, L = loss_probability, loss_burst_length
-        _require(_is_real(p) and 0 <= p < 1, 'loss_probability', 'in [0, 1)', p)
-        _require(_is_real(L) and (L == 0 or L >= 1), 'loss_burst_length',
-                 '0 (independent losses) or >= 1 (mean burst, messages)', L)
-        _require(L == 0 or p <= L / (L + 1), 'loss_probability',
-                 f'<= L/(L+1) = {L / (L + 1) if L else 0:.4g} for loss_burst_length L={L}', p)
-        _require(fill in FILLS, 'fill', f'one of {FILLS}', fill)
-        _require(_is_int(seed) and seed >= 0, 'seed', 'an integer >= 0', seed)
-        self.delay, self.variation = int(delay), int(variation)
-        self.variation_kind = variation_kind
-        self.variation_period, self.variation_step = int(variation_period), float(variation_step)
-        self.jitter, self.jitter_kind = int(jitter), jitter_kind
-        self.loss_probability, self.loss_burst_length = float(p), float(L)
-        self.fill, self.seed = fill, int(seed)
-        rv, rj, rl = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3))
+    def __init__(self, config: DelayConfig):
+        c = self.config = config
+        T = c.control_period
+        self.delay, self.variation = _samples(c.delay_ms, T), _samples(c.variation_ms, T)
+        self.variation_kind = c.variation_kind
+        self.variation_period = max(2, int(round(c.variation_period / T)))
+        self.variation_step = self.variation * math.sqrt(3.0 / self.variation_period)
+        self.jitter, self.jitter_kind = _samples(c.jitter_ms, T), c.jitter_kind
+        self.loss_probability, self.loss_burst_length = c.loss_probability, c.loss_burst_length
+        p, L = self.loss_probability, self.loss_burst_length
+        self.fill, self.seed = c.initial_fill, c.seed
+        rv, rj, rl = (np.random.default_rng(s) for s in np.random.SeedSequence(self.seed).spawn(3))
         self._u_var, self._u_loss = _Draws(rv), _Draws(rl)
-        self._u_jit = _Draws(rj, normal=jitter_kind == 'normal')
+        self._u_jit = _Draws(rj, normal=self.jitter_kind == 'normal')
         self._to_bad = p / (L * (1 - p)) if L else 0.0
         self._to_good = 1.0 / L if L else 0.0
         self._bad = False
@@ -159,24 +126,32 @@ class DelayModel:
         self._arrived: dict[int, np.ndarray] = {}   # arrived, not output yet (catching up)
         self._catching_up = False
 
+    @classmethod
+    def from_params(cls, **values) -> DelayModel:
+        """The model of ``DelayConfig.from_values(values)`` (the schema's defaults)."""
+        return cls(DelayConfig.from_values(values))
+
     def retune(self, delay: int, variation: int, jitter: int, loss_probability: float,
                loss_burst_length: float) -> None:
-        """New settings from the next step (ValueError, nothing changed, if invalid). A
-        new mean delay is reached one sample per step: a longer one holds the output a
-        step at a time, a shorter one takes every other sample meanwhile, so no stretch
-        of the input is repeated or left out; variation, jitter and loss (stochastic, no
-        history to keep continuous) change at once."""
-        probe = DelayModel(delay, variation=variation, variation_kind=self.variation_kind,
-                           variation_period=self.variation_period, jitter=jitter,
-                           loss_probability=loss_probability,
-                           loss_burst_length=loss_burst_length)
-        self._catching_up = self._catching_up or probe.delay < self.delay
-        self._target = probe.delay
-        self.variation, self.jitter = probe.variation, probe.jitter
-        self.variation_step = probe.variation_step
-        self.loss_probability = probe.loss_probability
-        self.loss_burst_length = probe.loss_burst_length
-        self._to_bad, self._to_good = probe._to_bad, probe._to_good
+        """New settings (delay, variation, jitter in samples) from the next step
+        (ParameterError, nothing changed, if the config refuses them). A new mean delay is
+        reached one sample per step: a longer one holds the output a step at a time, a
+        shorter one takes every other sample meanwhile, so no stretch of the input is
+        repeated or left out; variation, jitter and loss (stochastic, no history to keep
+        continuous) change at once."""
+        ms = 1e3 * self.config.control_period
+        self.config = dataclasses.replace(
+            self.config, delay_ms=delay * ms, variation_ms=variation * ms, jitter_ms=jitter * ms,
+            loss_probability=loss_probability, loss_burst_length=loss_burst_length)
+        self._catching_up = self._catching_up or delay < self.delay
+        self._target = int(delay)
+        self.variation, self.jitter = int(variation), int(jitter)
+        self.variation_step = self.variation * math.sqrt(3.0 / self.variation_period)
+        self.loss_probability = self.config.loss_probability
+        self.loss_burst_length = self.config.loss_burst_length
+        p, L = self.loss_probability, self.loss_burst_length
+        self._to_bad = p / (L * (1 - p)) if L else 0.0
+        self._to_good = 1.0 / L if L else 0.0
         self._walk = min(max(self._walk, -variation), variation)
         if self.delay < self.variation:           # µ never below 0 on the way
             self.delay = self.variation
@@ -274,47 +249,11 @@ class DelayModel:
         return self._out.copy()
 
 
-def delay_model_from_params(period_s: float, delay_ms: float, variation_ms: float = 0.0,
-                            variation_kind: str = 'none', variation_period_s: float = 1.0,
-                            jitter_ms: float = 0.0, loss_probability: float = 0.0,
-                            loss_burst_length: float = 0.0, initial_fill: str = 'first',
-                            seed: int = 0) -> DelayModel:
-    """Build a DelayModel from physical units (s, ms; samples = round(x/T)).
-    Raises ValueError naming the offending argument and its allowed range."""
-    _require(_is_real(period_s) and period_s > 0, 'period_s', 'a finite number > 0 (s)', period_s)
-    _require(_is_real(delay_ms) and delay_ms >= 0, 'delay_ms', 'a finite number >= 0 (ms)',
-             delay_ms)
-    _require(_is_real(variation_ms) and 0 <= variation_ms <= delay_ms, 'variation_ms',
-             f'in [0, delay_ms={delay_ms}] (ms)', variation_ms)
-    _require(variation_kind in VARIATION_KINDS, 'variation_kind',
-             f'one of {VARIATION_KINDS}', variation_kind)
-    _require(variation_kind != 'none' or variation_ms == 0, 'variation_kind',
-             "'sine' or 'random' when variation_ms > 0", variation_kind)
-    _require(_is_real(variation_period_s) and variation_period_s >= 2 * period_s,
-             'variation_period_s', f'a finite number >= 2*period_s = {2 * period_s:g} (s)',
-             variation_period_s)
-    _require(_is_real(jitter_ms) and jitter_ms >= 0, 'jitter_ms', 'a finite number >= 0 (ms)',
-             jitter_ms)
-    _require(_is_real(loss_probability) and 0 <= loss_probability < 1, 'loss_probability',
-             'in [0, 1)', loss_probability)
-    _require(initial_fill in FILLS, 'initial_fill', f'one of {FILLS}', initial_fill)
-    samples = lambda ms: int(round(ms * 1e-3 / period_s))  # noqa: E731
-    return DelayModel(samples(delay_ms), variation=samples(variation_ms),
-                      variation_kind=variation_kind,
-                      variation_period=max(2, int(round(variation_period_s / period_s))),
-                      jitter=samples(jitter_ms), loss_probability=loss_probability,
-                      loss_burst_length=loss_burst_length, fill=initial_fill, seed=seed)
-
-
 def path_model(params: dict, prefix: str, seed: int) -> DelayModel:
     """The DelayModel of one path from delay_channel's parameters (``prefix`` '' for the
     command path, 'measurement_' for the measurement path)."""
     try:
-        return delay_model_from_params(
-            params['control_period'], params[prefix + 'delay_ms'],
-            params[prefix + 'variation_ms'], params[prefix + 'variation_kind'],
-            params[prefix + 'variation_period'], params[prefix + 'jitter_ms'],
-            params[prefix + 'loss_probability'], params[prefix + 'loss_burst_length'],
-            params[prefix + 'initial_fill'], seed)
-    except ValueError as exc:
-        raise ValueError(f"delay_channel parameters ({prefix or 'command '}path): {exc}") from exc
+        return DelayModel(DelayConfig.from_node(params, prefix, seed))
+    except ParameterError as exc:
+        path = prefix.rstrip('_') or 'command'
+        raise ParameterError(f'delay_channel parameters ({path} path): {exc}') from exc

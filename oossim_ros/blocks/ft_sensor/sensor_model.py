@@ -19,8 +19,8 @@ returns what the sensor reports. The stages, in this order:
    cut-offs far below 1/T); its transfer function is ``filter_coefficients``
    (identical to ``scipy.signal.butter(2, cutoff_hz, fs=1/T)``). The filter starts
    in steady state at the first sample it sees (no start-up transient).
-4. **measuring range and saturation** (``range_force`` N, ``range_torque`` N·m; a
-   scalar or one value per axis): each axis is clipped to ±range, the calibrated range
+4. **measuring range and saturation** (``range_force`` N, ``range_torque`` N·m; one
+   value per axis): each axis is clipped to ±range, the calibrated range
    of the sensor's output. The range applies to the sensor's own reading (bias and
    payload load included, before the tare), so a tare does not restore headroom.
    ``saturated`` flags the current sample (any axis clipped, i.e. |value| > range),
@@ -29,8 +29,8 @@ returns what the sensor reports. The stages, in this order:
    of the chain), so brief peaks are smoothed before they are clipped.
 5. **quantisation** (``resolution_force``, ``resolution_torque``; 0 = off): the
    reading is rounded to the nearest multiple of the resolution (the ADC count / the
-   transmitted integer counts). With a finite range the rounded value is kept within
-   the largest multiple of the resolution that does not exceed the range.
+   transmitted integer counts). The rounded value is kept within the largest multiple
+   of the resolution that does not exceed the range.
 6. **output rate** (``output_decimation`` d ≥ 1): the sensor streams at 1/(d·T)
    while stages 1–5 run at the control rate 1/T (internal sampling and filtering at
    the fast rate, as in a real sensor). Samples 0, d, 2d, … are new outputs
@@ -63,8 +63,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-MAX_CUTOFF_TIMES_PERIOD = 0.45
-"""cutoff_hz · T allowed at most (Nyquist is 0.5)."""
+from oossim_ros.config.blocks import FtSensorConfig
 
 _SQRT2 = math.sqrt(2.0)
 
@@ -80,10 +79,6 @@ def _require(ok: bool, name: str, allowed: str, value) -> None:
         raise ValueError(f'{name} must be {allowed}, got {value!r}')
 
 
-def _is_real(x) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
-
-
 def _integer(value, name: str, allowed: str, lo: int) -> int:
     ok = not isinstance(value, (bool, np.bool_))
     try:
@@ -92,24 +87,6 @@ def _integer(value, name: str, allowed: str, lo: int) -> int:
         ok = False
     _require(ok and v >= lo, name, allowed, value)
     return v
-
-
-def _axes3(value, name: str, allowed: str, check) -> np.ndarray:
-    """A scalar or 3 per-axis values, each satisfying ``check``."""
-    try:
-        a = np.asarray(value, float)
-        ok = a.shape in ((), (3,)) and not isinstance(value, bool) and all(
-            check(float(v)) for v in a.reshape(-1))
-    except (TypeError, ValueError):
-        ok = False
-    _require(ok, name, allowed + ' (a scalar or 3 values)', value)
-    return np.broadcast_to(a, (3,)).astype(float)
-
-
-def _std(value, name: str, unit: str) -> float:
-    _require(_is_real(value) and math.isfinite(value) and value >= 0, name,
-             f'a finite number >= 0 ({unit})', value)
-    return float(value)
 
 
 def _vector6(value, name: str) -> np.ndarray:
@@ -125,46 +102,26 @@ def _vector6(value, name: str) -> np.ndarray:
 class FtSensorModel:
     """See the module docstring for the stages and their order."""
 
-    def __init__(self, period: float, *, bias=(0.0,) * 6, noise_force_std: float = 0.0,
-                 noise_torque_std: float = 0.0, cutoff_hz: float = 0.0,
-                 range_force=math.inf, range_torque=math.inf, resolution_force=0.0,
-                 resolution_torque=0.0, output_decimation: int = 1, seed: int = 0):
-        _require(_is_real(period) and math.isfinite(period) and period > 0, 'period',
-                 'a finite number > 0 (s)', period)
-        self.period = float(period)
-        self.bias = _vector6(bias, 'bias')
-        nf = _std(noise_force_std, 'noise_force_std', 'N')
-        nt = _std(noise_torque_std, 'noise_torque_std', 'N·m')
-        self.noise_std = np.array([nf] * 3 + [nt] * 3)
-        fc_max = MAX_CUTOFF_TIMES_PERIOD / self.period
-        _require(_is_real(cutoff_hz) and (cutoff_hz == 0 or 0 < cutoff_hz <= fc_max),
-                 'cutoff_hz', f'0 (off) or in (0, {fc_max:g}] Hz (0.45/period)', cutoff_hz)
-        self.cutoff_hz = float(cutoff_hz)
-        positive = 'a number > 0 (inf = unlimited)'
-        rf = _axes3(range_force, 'range_force', positive + ' (N)', lambda v: v > 0)
-        rt = _axes3(range_torque, 'range_torque', positive + ' (N·m)', lambda v: v > 0)
-        res_ok = lambda v: math.isfinite(v) and v >= 0  # noqa: E731
-        qf = _axes3(resolution_force, 'resolution_force', 'a finite number >= 0 (N, 0 = off)',
-                    res_ok)
-        qt = _axes3(resolution_torque, 'resolution_torque',
-                    'a finite number >= 0 (N·m, 0 = off)', res_ok)
-        self.range = np.concatenate((rf, rt))
-        self.resolution = np.concatenate((qf, qt))
-        self.output_decimation = _integer(output_decimation, 'output_decimation',
-                                          'an integer >= 1', 1)
-        self.seed = _integer(seed, 'seed', 'an integer >= 0', 0)
+    def __init__(self, config: FtSensorConfig):
+        c = self.config = config
+        self.period = c.control_period
+        self.bias = np.array(c.bias, float)
+        self.noise_std = np.array([c.noise_force_std] * 3 + [c.noise_torque_std] * 3)
+        self.cutoff_hz = c.cutoff_hz
+        self.range = np.array(c.range_force + c.range_torque, float)
+        self.resolution = np.array(c.resolution_force + c.resolution_torque, float)
+        self.output_decimation = c.output_decimation
+        self.seed = c.seed
         self._rng = np.random.default_rng(self.seed)
 
         self._noise = bool(np.any(self.noise_std > 0))
-        self._clip = bool(np.any(np.isfinite(self.range)))
         self._quantise = bool(np.any(self.resolution > 0))
         q = self.resolution
         self._q_step = np.where(q > 0, q, 1.0)
         self._q_on = q > 0
-        with np.errstate(invalid='ignore', divide='ignore'):
-            # largest multiple of the resolution within the range (inf stays inf)
-            self._q_limit = np.where(q > 0, np.floor(self.range / self._q_step) * self._q_step,
-                                     self.range)
+        # largest multiple of the resolution within the range
+        self._q_limit = np.where(q > 0, np.floor(self.range / self._q_step) * self._q_step,
+                                 self.range)
         if self.cutoff_hz > 0:
             # Tustin step of x' = Wc[[0, 1], [-1, -√2]] x + Wc[0, 1]ᵀ u with
             # Wc = (2/T)·K, K = tan(π fc T) (pre-warped), in increment form:
@@ -175,6 +132,11 @@ class FtSensorModel:
             self._c21, self._c22 = -2 * k * k / d, 2 * k / d
             self._k = k
         self.reset()
+
+    @classmethod
+    def from_params(cls, **values) -> FtSensorModel:
+        """The model of ``FtSensorConfig.from_values(values)`` (the schema's defaults)."""
+        return cls(FtSensorConfig.from_values(values))
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
@@ -252,16 +214,15 @@ class FtSensorModel:
             z1 += d1
             self._u_prev = v
             v = z1.copy()
-        if self._clip:                                             # 4. range
-            over = np.abs(v) > self.range
-            self.saturated = bool(over.any())
-            if self.saturated:
-                self.saturations += over
-                self.saturated_samples += 1
-                np.clip(v, -self.range, self.range, out=v)
+        over = np.abs(v) > self.range                              # 4. range
+        self.saturated = bool(over.any())
+        if self.saturated:
+            self.saturations += over
+            self.saturated_samples += 1
+            np.clip(v, -self.range, self.range, out=v)
         if self._quantise:                                         # 5. quantisation
             q = np.where(self._q_on, np.round(v / self._q_step) * self._q_step, v)
-            v = np.clip(q, -self._q_limit, self._q_limit) if self._clip else q
+            v = np.clip(q, -self._q_limit, self._q_limit)
         self.is_new = self._count % self.output_decimation == 0    # 6. output rate
         self._count += 1
         if self.is_new:

@@ -21,12 +21,10 @@ import mujoco
 import numpy as np
 
 from oossim_ros.blocks import rotation
-from oossim_ros.blocks.robot.arm.dc_motor import LatencyFifo
+from oossim_ros.blocks.robot.latency import LatencyFifo
 from oossim_ros.blocks.robot.mujoco_mockup import MujocoMockup
-from oossim_ros.blocks.robot.plant import Payload, Plant
-from oossim_ros.blocks.robot.plant import check_number as _number
-from oossim_ros.blocks.robot.plant import check_inertia
-from oossim_ros.blocks.robot.plant import check_vector as _vector
+from oossim_ros.blocks.robot.plant import Plant, as_twist, mockup_payload
+from oossim_ros.config.blocks import CarrierConfig
 
 JOINT_NAMES = ['carrier_x', 'carrier_y', 'carrier_z',
                'carrier_yaw', 'carrier_pitch', 'carrier_roll']
@@ -35,26 +33,6 @@ LINK_MASS = 1.0                # kg, each carrier link
 LINK_INERTIA = 0.01            # kg·m², each carrier link (diagonal)
 CONTACT_IMPEDANCE = 1e-3       # constant solimp d of the wall contact
 PITCH_LIMIT = math.radians(85.0)
-
-DEFAULTS: dict[str, Any] = dict(
-    control_period=0.001,          # s
-    substeps=2,                    # physics steps per control period
-    mockup_mass=100.0,             # kg
-    mockup_size=(0.6, 0.6, 0.6),   # m, box edges (a scalar means a cube)
-    mockup_com=(0.0, 0.0, -0.3),   # m, in S (box centre)
-    mockup_inertia=None,           # kg·m² about COM; None: uniform box
-    contact_enabled=True,
-    contact_position=0.315,        # m, world x of the wall face (gap 0.015 m)
-    contact_stiffness=2e4,         # N/m
-    contact_damping=50.0,          # N·s/m
-    servo_kp_lin=3e6,              # N/m
-    servo_kd_lin=4e4,              # N·s/m
-    servo_kp_rot=6e5,              # N·m/rad
-    servo_kd_rot=8e3,              # N·m·s/rad
-    initial_position=(0.0, 0.0, 1.5),        # m, S origin in world
-    initial_orientation=(1.0, 0.0, 0.0, 0.0),  # S attitude, w, x, y, z
-    latency_periods=0,             # command latency of the controller, periods
-)
 
 _MJCF = """<mujoco model="oossim_carrier">
   <option timestep="{h!r}" integrator="implicitfast" gravity="{g}"/>
@@ -124,40 +102,20 @@ class CarrierPlant(MujocoMockup, Plant):
 
     joint_names: list[str]
 
-    def __init__(self, **params: Any) -> None:
-        unknown = set(params) - set(DEFAULTS)
-        if unknown:
-            raise ValueError(f'unknown parameter(s) {sorted(unknown)}; known: {sorted(DEFAULTS)}')
-        p = {**DEFAULTS, **params}
-        self.control_period = _number('control_period', p['control_period'], 1e-5, 0.1)
-        sub = p['substeps']
-        if isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or not 1 <= sub <= 100:
-            raise ValueError(f'parameter substeps={sub!r} must be an integer in [1, 100]')
-        self.substeps = int(sub)
-        mass = _number('mockup_mass', p['mockup_mass'], 0.0, 1e5, open_lo=True)
-        size = p['mockup_size']
-        size = _vector('mockup_size', [size] * 3 if np.ndim(size) == 0 else size, 3, 100.0)
-        if np.any(size <= 0):
-            raise ValueError(f'parameter mockup_size={p["mockup_size"]!r} must be > 0 (m)')
-        com = _vector('mockup_com', p['mockup_com'], 3, 100.0)
-        inertia = check_inertia(p['mockup_inertia'], mass, size)
-        self.contact_enabled = p['contact_enabled']
-        if not isinstance(self.contact_enabled, (bool, np.bool_)):
-            raise ValueError(f'parameter contact_enabled={self.contact_enabled!r} must be a bool')
-        self.contact_enabled = bool(self.contact_enabled)
-        wall_x = _number('contact_position', p['contact_position'], -1e4, 1e4)
-        self.contact_stiffness = _number('contact_stiffness', p['contact_stiffness'], 0.0, 1e9,
-                                         open_lo=True)
-        self.contact_damping = _number('contact_damping', p['contact_damping'], 0.0, 1e7)
-        kp_lin = _number('servo_kp_lin', p['servo_kp_lin'], 0.0, 1e12, open_lo=True)
-        kd_lin = _number('servo_kd_lin', p['servo_kd_lin'], 0.0, 1e12)
-        kp_rot = _number('servo_kp_rot', p['servo_kp_rot'], 0.0, 1e12, open_lo=True)
-        kd_rot = _number('servo_kd_rot', p['servo_kd_rot'], 0.0, 1e12)
-        pos0 = _vector('initial_position', p['initial_position'], 3, 1e4)
-        quat0 = _vector('initial_orientation', p['initial_orientation'], 4, 1e3)
-        if np.linalg.norm(quat0) < 1e-9:
-            raise ValueError('parameter initial_orientation must be a non-zero quaternion '
-                             'w, x, y, z')
+    def __init__(self, config: CarrierConfig) -> None:
+        c = self.config = config
+        self.control_period, self.substeps = c.control_period, c.substeps
+        mass = c.mockup_mass
+        size = np.asarray(c.mockup_size, dtype=float)
+        self.payload = mockup_payload(mass, size, c.mockup_com, c.mockup_inertia)
+        com, inertia = self.payload.com, self.payload.inertia
+        self.contact_enabled = c.contact_enabled
+        wall_x = c.contact_position
+        self.contact_stiffness, self.contact_damping = c.contact_stiffness, c.contact_damping
+        kp_lin, kd_lin = c.servo_kp_lin, c.servo_kd_lin
+        kp_rot, kd_rot = c.servo_kp_rot, c.servo_kd_rot
+        pos0 = np.asarray(c.initial_position, dtype=float)
+        quat0 = np.asarray(c.initial_orientation, dtype=float)
         quat0 = quat0 / np.linalg.norm(quat0)
         self._r0 = rotation.to_matrix(quat0)
         corners = np.array([[sx, sy, sz] for sx in (-.5, .5) for sy in (-.5, .5)
@@ -167,8 +125,6 @@ class CarrierPlant(MujocoMockup, Plant):
             raise ValueError(f'parameter contact_position={wall_x!r} is inside the mock-up at '
                              f'start; allowed: >= {front:g} m (front face x)')
         self.contact_position = wall_x
-        com.flags.writeable = inertia.flags.writeable = False
-        self.payload = Payload(mass, com, inertia)
         self.mockup_size = size
 
         self._h = self.control_period / self.substeps
@@ -198,14 +154,16 @@ class CarrierPlant(MujocoMockup, Plant):
         self._hold()
         self._check_servo_stability()
         self._k = 0
-        lat = p['latency_periods']
-        if isinstance(lat, bool) or not isinstance(lat, (int, np.integer)) or not 0 <= lat <= 1000:
-            raise ValueError(f'parameter latency_periods={lat!r} must be an integer in [0, 1000]')
-        self.latency_periods = int(lat)
+        self.latency_periods = c.latency_periods
         self._commands = LatencyFifo(self.latency_periods, np.zeros(6))
         self._p_d = pos0.copy()
         self._q_d = quat0.copy()            # setpoint attitude of S (w, x, y, z)
         self._ang_d = np.zeros(3)           # last hinge setpoint (for unwrapping)
+
+    @classmethod
+    def from_params(cls, **values: Any) -> CarrierPlant:
+        """The plant of ``CarrierConfig.from_values(values)`` (the schema's defaults)."""
+        return cls(CarrierConfig.from_values(values))
 
     # --- construction helpers -------------------------------------------------------------
     def _check_servo_stability(self) -> None:
@@ -234,13 +192,6 @@ class CarrierPlant(MujocoMockup, Plant):
     def step_count(self) -> int:
         return self._k
 
-    @staticmethod
-    def _twist(value: Any, name: str) -> np.ndarray:
-        t = np.asarray(value, dtype=float).reshape(-1)
-        if t.size != 6 or not np.all(np.isfinite(t)):
-            raise ValueError(f'{name} must be 6 finite numbers [vx, vy, vz, wx, wy, wz]')
-        return t
-
     def _hinge_setpoint(self, r_sensor: np.ndarray) -> np.ndarray:
         yaw, pitch, roll = _zyx(r_sensor @ self._r0.T)
         if abs(pitch) > PITCH_LIMIT:
@@ -255,7 +206,7 @@ class CarrierPlant(MujocoMockup, Plant):
 
     def set_velocity(self, twist6: Sequence[float]) -> None:
         """Joints (and setpoint) move at ``twist6`` now; the setpoint restarts at the pose."""
-        twist = self._twist(twist6, 'twist6')
+        twist = as_twist('twist6', twist6)
         d = self.data
         self._ang_d = d.qpos[3:6].copy()
         d.qvel[:] = self._joint_rates(self._ang_d, twist)
@@ -281,7 +232,7 @@ class CarrierPlant(MujocoMockup, Plant):
 
     def command(self, cmd_twist6: Sequence[float]) -> None:
         """The command twist of the next period, applied ``latency_periods`` advances later."""
-        self._commands.append(self._twist(cmd_twist6, 'cmd_twist6'))
+        self._commands.append(as_twist('cmd_twist6', cmd_twist6))
 
     def advance(self) -> None:
         """Advance one control period T with the oldest pending command twist held."""
@@ -309,7 +260,7 @@ class CarrierPlant(MujocoMockup, Plant):
 
     def set_external_wrench(self, wrench_world: Sequence[float]) -> None:
         """Extra push on the mock-up COM, [f, τ] world axes (held until changed)."""
-        self.data.xfrc_applied[self._body] = self._twist(wrench_world, 'wrench_world')
+        self.data.xfrc_applied[self._body] = as_twist('wrench_world', wrench_world)
 
     def joint_positions(self) -> np.ndarray:
         return self.data.qpos.copy()

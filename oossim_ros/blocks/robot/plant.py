@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -95,49 +96,33 @@ class Plant(ABC):
         """(3,) mock-up centre of mass in world, m."""
 
 
-# --- parameter checks shared by the plants (ValueError naming the parameter) ---
-def check_number(name: str, value: Any, lo: float, hi: float, *, open_lo: bool = False) -> float:
-    ok = isinstance(value, (int, float, np.number)) and not isinstance(value, bool)
-    v = float(value) if ok else math.nan
-    if not (math.isfinite(v) and (v > lo if open_lo else v >= lo) and v <= hi):
-        rng = f"{'(' if open_lo else '['}{lo:g}, {hi:g}]"
-        raise ValueError(f'parameter {name}={value!r} is out of range; allowed: {rng}')
-    return v
-
-
-def check_vector(name: str, value: Any, n: int, bound: float) -> np.ndarray:
+# --- shared by the plants --------------------------------------------------------------------
+def as_vector(name: str, value: Any, n: int, bound: float = math.inf) -> np.ndarray:
+    """``value`` as n finite floats within ±bound (ValueError naming ``name``)."""
     try:
         v = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         v = np.full(1, math.nan)
     if v.size != n or not np.all(np.isfinite(v)) or np.any(np.abs(v) > bound):
-        raise ValueError(f'parameter {name}={value!r} must be {n} finite numbers '
-                         f'in [{-bound:g}, {bound:g}]')
+        within = f' in [{-bound:g}, {bound:g}]' if math.isfinite(bound) else ''
+        raise ValueError(f'{name}={value!r} must be {n} finite numbers{within}')
     return v
 
 
-def check_inertia(value: Any, mass: float, size: np.ndarray) -> np.ndarray:
-    """Mock-up inertia about the COM: None (uniform box), 3 diagonal values or 3x3; must be
-    symmetric positive definite and physically realisable (triangle inequality)."""
-    if value is None:
+def as_twist(name: str, value: Any) -> np.ndarray:
+    """A twist or wrench argument: 6 finite numbers [v, ω] or [f, τ]."""
+    return as_vector(name, value, 6)
+
+
+def mockup_payload(mass: float, size: np.ndarray, com: np.ndarray,
+                   inertia: Sequence[float] | None) -> Payload:
+    """The mock-up's Payload (read-only arrays): ``inertia`` 9 values row-major about the COM,
+    or None for a uniform box of edges ``size``."""
+    if inertia is None:
         sx, sy, sz = size
-        return np.diag([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy]) * mass / 12
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        a = np.full(1, math.nan)
-    if a.size == 3:
-        a = np.diag(a.reshape(3))
-    elif a.size == 9:
-        a = a.reshape(3, 3)
-    ok = a.shape == (3, 3) and bool(np.all(np.isfinite(a)))
-    if ok:
-        ok = bool(np.allclose(a, a.T, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(a).max())))
-    if ok:
-        ev = np.linalg.eigvalsh(a)
-        ok = ev[0] > 0 and ev[0] + ev[1] >= ev[2] * (1 - 1e-9)
-    if not ok:
-        raise ValueError(f'parameter mockup_inertia={value!r} must be 3 diagonal or 3x3 '
-                         'symmetric positive definite values (kg*m^2) whose principal '
-                         'moments satisfy the triangle inequality')
-    return a
+        a = np.diag([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy]) * mass / 12
+    else:
+        a = np.asarray(inertia, dtype=float).reshape(3, 3)
+    com = np.array(com, dtype=float)
+    com.flags.writeable = a.flags.writeable = False
+    return Payload(mass, com, a)

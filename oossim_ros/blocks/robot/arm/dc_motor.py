@@ -27,14 +27,11 @@ Gain design (``design_gains``): with the joint inertia J (incl. armature), a = �
 τ_e = L/R, the linear loop is τ_e·J/a·s³ + J/a·s² + (Ke·N + Kd)·s + Kp = 0. The pole sum is
 fixed at 1/τ_e (physics of voltage control); placing a pair (ω, ζ) and the third pole at
 p₃ = 1/τ_e − 2ζω gives Kp = p₃·ω²·τ_e·J/a, Kd = (2ζω·p₃ + ω²)·τ_e·J/a − Ke·N.
-
-Also here: ``LatencyFifo``, the robot controller's interpolation latency (n periods).
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
@@ -242,43 +239,3 @@ class DCMotorBank:
         self.current = i_end
         return p.torque_gain * i_mean - self.friction(qd)
 
-
-class LatencyFifo:
-    """Items come out ``periods`` pushes after they went in (0: pass-through)."""
-
-    def __init__(self, periods: int, fill: Any = None):
-        if isinstance(periods, bool) or not isinstance(periods, (int, np.integer)) or periods < 0:
-            raise ValueError(f'latency periods={periods!r} must be an integer >= 0')
-        self.periods = int(periods)
-        self._q: deque = deque()
-        self.fill(fill)
-
-    def fill(self, item: Any) -> None:
-        self._q = deque([item] * self.periods)
-
-    def fill_with(self, items: list) -> None:
-        """Set the pending items (oldest first), exactly ``periods`` of them."""
-        if len(items) != self.periods:
-            raise ValueError(f'need {self.periods} items, got {len(items)}')
-        self._q = deque(items)
-
-    def push(self, item: Any) -> Any:
-        """Append ``item`` and take the oldest (``item`` itself with 0 periods)."""
-        self._q.append(item)
-        return self._q.popleft()
-
-    def append(self, item: Any) -> None:
-        """Put the next item in (its period's output is taken later with ``pop``)."""
-        self._q.append(item)
-
-    def pop(self) -> Any:
-        """The oldest item; RuntimeError if none is pending (taken before it went in)."""
-        if not self._q:
-            raise RuntimeError('latency FIFO is empty: a period advanced before its item')
-        return self._q.popleft()
-
-    def __len__(self) -> int:
-        return len(self._q)
-
-    def pending(self) -> list:
-        return list(self._q)

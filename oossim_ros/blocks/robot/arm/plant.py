@@ -15,7 +15,6 @@ Model in full: docs/physics.md#arm-plant
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,66 +23,21 @@ import numpy as np
 import pinocchio as pin
 
 from oossim_ros.blocks import rotation
-from oossim_ros.blocks.robot.arm.description import FLANGE_DOWN, GRAVITY, ArmDescription
-from oossim_ros.blocks.robot.arm.dc_motor import DCMotorBank, LatencyFifo, MotorParams, design_gains, kr120_motor_params
+from oossim_ros.blocks.robot.arm.description import GRAVITY, ArmDescription
+from oossim_ros.blocks.robot.arm.dc_motor import DCMotorBank, MotorParams, design_gains, kr120_motor_params
+from oossim_ros.blocks.robot.latency import LatencyFifo
 from oossim_ros.blocks.robot.mujoco_mockup import FACE_CONTACTS, MujocoMockup
-from oossim_ros.blocks.robot.plant import Payload, Plant
-from oossim_ros.blocks.robot.plant import check_number as _number
-from oossim_ros.blocks.robot.plant import check_inertia as _inertia
-from oossim_ros.blocks.robot.plant import check_vector as _vector
+from oossim_ros.blocks.robot.plant import Plant, as_twist, as_vector, mockup_payload
+from oossim_ros.config.blocks import ArmConfig
 
 CONTACT_IMPEDANCE = 1e-4         # constant solimp d of the MuJoCo wall contact (see below)
 ANGULAR_SCALE = 1.0              # m, angular rows of the IK Jacobian/error
 LIMIT_KEYS = ('workspace', 'joint_position', 'joint_velocity', 'singularity')
-BACKENDS = ('mujoco', 'pinocchio')
-
-DEFAULTS: dict[str, Any] = dict(
-    backend='mujoco',
-    control_period=0.001,            # s
-    substeps=2,                      # physics (and servo) steps per control period
-    mockup_mass=100.0,               # kg
-    mockup_size=(0.6, 0.6, 0.6),     # m, box edges (scalar: cube)
-    mockup_com=(0.0, 0.0, -0.3),     # m, in S
-    mockup_inertia=None,             # kg·m² about the COM, S axes; None: uniform box
-    contact_enabled=True,
-    contact_position=1.665,          # m, world x of the wall (gap 0.015 m at the start)
-    contact_stiffness=2e4,           # N/m
-    contact_damping=50.0,            # N·s/m
-    initial_position=(1.35, 0.0, 1.5),          # m, S in world
-    initial_orientation=(1.0, 0.0, 0.0, 0.0),   # S attitude w, x, y, z
-    initial_joints=FLANGE_DOWN,      # rad, IK seed
-    latency_periods=3,               # controller interpolation latency, periods
-    servo_bandwidth=10.0,            # Hz, designed joint position-loop poles
-    servo_damping=1.0,               # their damping ratio
-    servo_kp=None,                   # V/rad per joint (None: designed)
-    servo_kd=None,                   # V·s/rad per joint (None: designed)
-    gravity_feedforward=True,        # voltage feed-forward R·i of the nominal gravity torque
-    friction_feedforward=True,       # … and of the friction model at the target speed
-    motors=None,                     # MotorParams (None: kr120_motor_params)
-    joint_lower=None,                # rad (6,), None: the description's ranges
-    joint_upper=None,
-    joint_velocity_limit=None,       # rad/s (6,), None: the description's rated speeds
-    workspace_min=(0.7, -1.2, 0.6),  # m, box for the S set-point
-    workspace_max=(2.3, 1.2, 2.2),
-    joint_margin=math.radians(1.0),  # rad, targets kept this far inside the joint range
-    velocity_scale=1.0,              # fraction of the rated joint speeds allowed to the IK
-    ik_damping=0.05,                 # λ_max of the damped least squares
-    ik_manipulability_threshold=0.1,  # w₀ / w(initial pose)
-)
 
 
-# --- parameter checks ------------------------------------------------------------------------
-def _integer(name: str, value: Any, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
-        raise ValueError(f'parameter {name}={value!r} must be an integer in [{lo}, {hi}]')
-    return int(value)
-
-
-def _twist(value: Any, name: str) -> np.ndarray:
-    t = np.asarray(value, dtype=float).reshape(-1)
-    if t.size != 6 or not np.all(np.isfinite(t)):
-        raise ValueError(f'{name} must be 6 finite numbers [vx, vy, vz, wx, wy, wz]')
-    return t
+def _given(value: Sequence[float] | None, default: np.ndarray) -> np.ndarray:
+    """A config's optional vector, or ``default`` (the model's) for None."""
+    return default if value is None else np.asarray(value, dtype=float)
 
 
 def _exp_so3(w: np.ndarray) -> np.ndarray:
@@ -266,89 +220,46 @@ class _PinocchioPhysics(_Physics):
 class ArmPlant(Plant):
     """KR-120-class arm carrying the mock-up; see the module docstring."""
 
-    def __init__(self, **params: Any) -> None:
-        unknown = set(params) - set(DEFAULTS)
-        if unknown:
-            raise ValueError(f'unknown parameter(s) {sorted(unknown)}; known: {sorted(DEFAULTS)}')
-        p = {**DEFAULTS, **params}
-        self.backend = p['backend']
-        if self.backend not in BACKENDS:
-            raise ValueError(f'parameter backend={self.backend!r}; allowed: {BACKENDS}')
-        self.control_period = _number('control_period', p['control_period'], 1e-5, 0.1)
-        self.substeps = _integer('substeps', p['substeps'], 1, 100)
+    def __init__(self, config: ArmConfig, motors: MotorParams | None = None) -> None:
+        """``motors``: the joint drives (None: ``kr120_motor_params`` of the rated speeds)."""
+        c = self.config = config
+        self.backend = c.backend
+        self.control_period, self.substeps = c.control_period, c.substeps
         self._h = self.control_period / self.substeps
-        mass = _number('mockup_mass', p['mockup_mass'], 0.0, 1e4, open_lo=True)
-        size = p['mockup_size']
-        size = _vector('mockup_size', [size] * 3 if np.ndim(size) == 0 else size, 3, 10.0)
-        if np.any(size <= 0):
-            raise ValueError(f'parameter mockup_size={p["mockup_size"]!r} must be > 0 (m)')
-        com = _vector('mockup_com', p['mockup_com'], 3, 10.0)
-        inertia = _inertia(p['mockup_inertia'], mass, size)
-        com.flags.writeable = inertia.flags.writeable = False
-        self.payload = Payload(mass, com, inertia)
+        size = np.asarray(c.mockup_size, dtype=float)
+        self.payload = mockup_payload(c.mockup_mass, size, c.mockup_com, c.mockup_inertia)
         self.mockup_size = size
         self.description = ArmDescription().with_payload(self.payload, size)
         self.joint_names = self.description.joint_names
 
-        if not isinstance(p['contact_enabled'], (bool, np.bool_)):
-            raise ValueError(f'parameter contact_enabled={p["contact_enabled"]!r} must be a bool')
-        self.contact_enabled = bool(p['contact_enabled'])
-        wall_x = _number('contact_position', p['contact_position'], -1e3, 1e3)
-        self.contact_stiffness = _number('contact_stiffness', p['contact_stiffness'], 0.0, 1e9,
-                                         open_lo=True)
-        self.contact_damping = _number('contact_damping', p['contact_damping'], 0.0, 1e7)
+        self.contact_enabled = c.contact_enabled
+        wall_x = c.contact_position
+        self.contact_stiffness, self.contact_damping = c.contact_stiffness, c.contact_damping
         self.contact_position = wall_x
-        pos0 = _vector('initial_position', p['initial_position'], 3, 100.0)
-        quat0 = _vector('initial_orientation', p['initial_orientation'], 4, 1e3)
-        if np.linalg.norm(quat0) < 1e-9:
-            raise ValueError('parameter initial_orientation must be a non-zero quaternion '
-                             'w, x, y, z')
+        pos0 = np.asarray(c.initial_position, dtype=float)
+        quat0 = np.asarray(c.initial_orientation, dtype=float)
         quat0 = quat0 / np.linalg.norm(quat0)
-        seed = _vector('initial_joints', p['initial_joints'], 6, 10.0)
-        self.latency_periods = _integer('latency_periods', p['latency_periods'], 0, 1000)
-        bw = _number('servo_bandwidth', p['servo_bandwidth'], 0.0, 1e3, open_lo=True)
-        zeta = _number('servo_damping', p['servo_damping'], 0.0, 10.0, open_lo=True)
-        if not isinstance(p['gravity_feedforward'], (bool, np.bool_)):
-            raise ValueError(f'parameter gravity_feedforward={p["gravity_feedforward"]!r} '
-                             'must be a bool')
-        self.gravity_feedforward = bool(p['gravity_feedforward'])
-        if not isinstance(p['friction_feedforward'], (bool, np.bool_)):
-            raise ValueError(f'parameter friction_feedforward={p["friction_feedforward"]!r} '
-                             'must be a bool')
-        self.friction_feedforward = bool(p['friction_feedforward'])
-        motors = p['motors']
+        seed = np.asarray(c.initial_joints, dtype=float)
+        self.latency_periods = c.latency_periods
+        bw, zeta = c.servo_bandwidth, c.servo_damping
+        self.gravity_feedforward = c.gravity_feedforward
+        self.friction_feedforward = c.friction_feedforward
         if motors is None:
             motors = kr120_motor_params(self.description.velocity_limit)
         if not isinstance(motors, MotorParams) or motors.n != 6:
             raise ValueError(f'parameter motors={motors!r} must be a MotorParams of 6 joints')
         self.motor_params = motors
-        self.workspace_min = _vector('workspace_min', p['workspace_min'], 3, 100.0)
-        self.workspace_max = _vector('workspace_max', p['workspace_max'], 3, 100.0)
-        if np.any(self.workspace_min >= self.workspace_max):
-            raise ValueError(f'parameters workspace_min={p["workspace_min"]!r} / workspace_max='
-                             f'{p["workspace_max"]!r}: need min < max on every axis')
-        if np.any(pos0 < self.workspace_min) or np.any(pos0 > self.workspace_max):
-            raise ValueError(f'parameter initial_position={p["initial_position"]!r} is outside '
-                             'the workspace box workspace_min..workspace_max')
-        self.joint_margin = _number('joint_margin', p['joint_margin'], 0.0, 0.5)
-        self.velocity_scale = _number('velocity_scale', p['velocity_scale'], 0.0, 1.0,
-                                      open_lo=True)
-        self.ik_damping = _number('ik_damping', p['ik_damping'], 0.0, 10.0)
-        w_rel = _number('ik_manipulability_threshold', p['ik_manipulability_threshold'], 0.0,
-                        1.0)
+        self.workspace_min = np.asarray(c.workspace_min, dtype=float)
+        self.workspace_max = np.asarray(c.workspace_max, dtype=float)
+        self.joint_margin, self.velocity_scale = c.joint_margin, c.velocity_scale
+        self.ik_damping, w_rel = c.ik_damping, c.ik_manipulability_threshold
         d = self.description
-        lower = d.lower if p['joint_lower'] is None else _vector('joint_lower', p['joint_lower'],
-                                                                   6, 20.0)
-        upper = d.upper if p['joint_upper'] is None else _vector('joint_upper', p['joint_upper'],
-                                                                   6, 20.0)
+        lower, upper = _given(c.joint_lower, d.lower), _given(c.joint_upper, d.upper)
         if np.any(upper - lower <= 2 * self.joint_margin):
             raise ValueError(f'parameters joint_lower/joint_upper: need upper - lower > '
                              f'2*joint_margin on every joint (got {lower.tolist()} .. '
                              f'{upper.tolist()})')
-        qd_lim = (d.velocity_limit if p['joint_velocity_limit'] is None else
-                  _vector('joint_velocity_limit', p['joint_velocity_limit'], 6, 100.0))
-        if np.any(qd_lim <= 0):
-            raise ValueError(f'parameter joint_velocity_limit={qd_lim.tolist()} must be > 0')
+        qd_lim = _given(c.joint_velocity_limit, d.velocity_limit)
         self.joint_lower, self.joint_upper, self.joint_velocity_limit = lower, upper, qd_lim
         self._lo = lower + self.joint_margin
         self._hi = upper - self.joint_margin
@@ -373,8 +284,7 @@ class ArmPlant(Plant):
         mass_q0 = pin.crba(self._cm, self._cd, q0)
         mass_q0 = np.triu(mass_q0) + np.triu(mass_q0, 1).T
         kp_d, kd_d = design_gains(motors, np.diag(mass_q0), bw, zeta)
-        kp = kp_d if p['servo_kp'] is None else _vector('servo_kp', p['servo_kp'], 6, 1e9)
-        kd = kd_d if p['servo_kd'] is None else _vector('servo_kd', p['servo_kd'], 6, 1e9)
+        kp, kd = _given(c.servo_kp, kp_d), _given(c.servo_kd, kd_d)
         if np.any(kp <= 0) or np.any(motors.emf_constant * motors.gear_ratio + kd <= 0):
             raise ValueError('servo gains: need servo_kp > 0 and servo_kd > -Ke*N (positive '
                              'total velocity gain)')
@@ -394,6 +304,11 @@ class ArmPlant(Plant):
         self._k = 0
         self._ext = np.zeros(6)
         self._start(q0, np.zeros(6))
+
+    @classmethod
+    def from_params(cls, motors: MotorParams | None = None, **values: Any) -> ArmPlant:
+        """The plant of ``ArmConfig.from_values(values)`` (the schema's defaults)."""
+        return cls(ArmConfig.from_values(values), motors)
 
     # --- kinematics helpers (controller model) ----------------------------------------------
     def _fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -551,7 +466,7 @@ class ArmPlant(Plant):
     def set_velocity(self, twist6: Sequence[float]) -> None:
         """Joints move so that S has ``twist6`` now; set-point, IK and latency pipeline are
         restarted consistently (moving on at that twist), motor currents steady."""
-        twist = _twist(twist6, 'twist6')
+        twist = as_twist('twist6', twist6)
         q = np.array(self.physics.q)
         qd = np.linalg.solve(self._jacobian(q), twist)
         if np.any(np.abs(qd) > self._qd_max):
@@ -587,7 +502,7 @@ class ArmPlant(Plant):
         """The controller takes the command twist of S for its next period: set-point, IK
         step, joint target into the latency FIFO (the servos get it ``latency_periods``
         advances later). Depends on the commands only, never on the measured state."""
-        cmd = _twist(cmd_twist6, 'cmd_twist6')
+        cmd = as_twist('cmd_twist6', cmd_twist6)
         T = self.control_period
         p_d = self._p_d + cmd[:3] * T
         r_d = _exp_so3(cmd[3:] * T) @ self._r_d
@@ -612,8 +527,8 @@ class ArmPlant(Plant):
         """Advance one period with a direct joint target (bypassing the IK, through the
         latency FIFO): the servos track q_target (held, rate qd_target, default 0). Targets
         beyond the joint limits are clipped and counted; the Cartesian set-point follows."""
-        qt = _vector('q_target', q_target, 6, 100.0)
-        qdt = np.zeros(6) if qd_target is None else _vector('qd_target', qd_target, 6, 1e3)
+        qt = as_vector('q_target', q_target, 6, 100.0)
+        qdt = np.zeros(6) if qd_target is None else as_vector('qd_target', qd_target, 6, 1e3)
         clipped = np.clip(qt, self._lo, self._hi)
         if np.any(clipped != qt):
             self.limit_events['joint_position'] += 1
@@ -629,7 +544,7 @@ class ArmPlant(Plant):
 
     def set_external_wrench(self, wrench_world: Sequence[float]) -> None:
         """Extra push on the mock-up COM, [f, τ] world axes (held until changed)."""
-        self._ext = _twist(wrench_world, 'wrench_world')
+        self._ext = as_twist('wrench_world', wrench_world)
         self.physics.set_external_wrench(self._ext)
 
     def joint_positions(self) -> np.ndarray:
@@ -677,4 +592,4 @@ class ArmPlant(Plant):
         return self.physics.contact_penetration()
 
 
-__all__ = ['ArmPlant', 'DEFAULTS', 'LIMIT_KEYS']
+__all__ = ['ArmPlant', 'LIMIT_KEYS']
