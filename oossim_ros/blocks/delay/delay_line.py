@@ -1,35 +1,16 @@
 """Sample delays of the facility's command (or measurement) path. Pure.
 
-``DelayLine``: constant delay, at step k output the input of step k−µ.
-
-``DelayModel``: one input and one output per step k, with what each option
-models in OOS-SIM (a ``DelayConfig``, in ms and s; the model runs in samples,
-x samples = round(x/T)):
-
-* constant delay µ0 (``delay_ms``): robot interpolation latency and the
-  controller cycle, the same every sample (exactly ``DelayLine``);
-* time-varying delay µ(k) = µ0 + d(k), |d| ≤ A (``variation_ms``): a space link
-  or a shared network whose latency drifts. ``'sine'``:
-  d = round(A·sin(2πk/P)) (P: ``variation_period``). ``'random'``: bounded random walk x(k) =
-  x(k−1) + s·U(−1, 1), reflected at ±A, d = round(x); the step
-  s = A·√(3/P) makes the walk's RMS excursion over one period P equal A;
-* jitter: a per-message extra delay 0…J samples (``jitter_ms``), bus or network
-  jitter; ``jitter_kind`` ``'uniform'`` or ``'normal'`` (Gaussian, mean J/2, σ J/4,
-  truncated to 0…J);
-* message loss with probability p (``loss_probability``): dropped packets.
-  ``loss_burst_length`` L = 0: independent losses; L ≥ 1: Gilbert–Elliott
-  two-state chain (Bad = lost), P(Bad→Good) = 1/L, P(Good→Bad) = p/(L(1−p)),
-  stationary loss p, mean burst L (L = 1/(1−p) is the independent case).
-
-Semantics: input j arrives at step j + µ(j) + jitter(j) unless lost. At step
-k the output is the newest-stamped input that has arrived by k; an arrival
-older than the current output is discarded (``reordered``); if nothing newer
-arrived the last output is held (``held``, counted once a real input was
-output); before anything arrived the initial fill ('first' input or 'zero').
-``last_delay`` = k − index of the output sample (the nominal µ(k) during the
-fill); ``last_arrival`` = step at which the input just sent arrives (None if
-lost). Without loss ``last_delay`` stays in [mu_min, mu_max]. Variation, jitter and loss
-draw from independent streams spawned from ``seed``: deterministic per seed.
+``DelayLine``: constant delay, at step k the input of step k−µ. ``DelayModel``: one input
+and one output per step k, from a ``DelayConfig`` (ms and s; the model runs in samples,
+x samples = round(x/T)): constant µ0 (``delay_ms``); time-varying µ(k) = µ0 + d(k),
+|d| ≤ A (``variation_ms``: 'sine' or a bounded 'random' walk, ``variation_period``);
+jitter 0…J samples (``jitter_ms``, ``jitter_kind``); loss with probability p
+(``loss_probability``; Gilbert–Elliott bursts of mean ``loss_burst_length``).
+Input j arrives at step j + µ(j) + jitter(j) unless lost; the output at step k is the
+newest-stamped input arrived by k (an older arrival: ``reordered``; nothing newer:
+``held``; before anything: the initial fill); ``last_delay`` = k − index of the output
+sample. Random draws: independent streams spawned from ``seed``.
+What each option models, and the semantics in full: docs/physics.md#delay-models
 """
 
 from __future__ import annotations

@@ -1,58 +1,16 @@
 """Measurement chain of a real 6-axis FT sensor (sensor frame, raw wrench). Pure.
 
-``FtSensorModel.measure`` takes the true wrench the mock-up exerts on the flange,
-[fx, fy, fz, τx, τy, τz] in the sensor frame (before any payload compensation, i.e.
-the input of ``FtCompensation.contact_wrench``), once per control period T, and
-returns what the sensor reports. The stages, in this order:
-
-1. **bias** ``b`` (``bias``, 6 values): a constant offset added to the true wrench,
-   from temperature drift, mounting preload and gauge zero offsets.
-2. **noise** (``noise_force_std``, ``noise_torque_std``): seeded white Gaussian noise
-   of the strain gauges and their amplifiers. Default 0: ``FtCompensation`` can add
-   noise too, and the caller chooses one of the two places.
-3. **low-pass filter** (``cutoff_hz``, 0 = off): the sensor's digital anti-noise
-   filter, a 2nd-order Butterworth per axis, discretised with the bilinear transform
-   pre-warped at the cut-off (gain exactly 1/√2 at ``cutoff_hz``, unit DC gain,
-   stable for every 0 < cutoff_hz ≤ 0.45/T). It is realised as the trapezoidal
-   (Tustin) integration of the analog state space in increment form, so a constant
-   input is an exact fixed point (no DC error from rounded coefficients, even for
-   cut-offs far below 1/T); its transfer function is ``filter_coefficients``
-   (identical to ``scipy.signal.butter(2, cutoff_hz, fs=1/T)``). The filter starts
-   in steady state at the first sample it sees (no start-up transient).
-4. **measuring range and saturation** (``range_force`` N, ``range_torque`` N·m; one
-   value per axis): each axis is clipped to ±range, the calibrated range
-   of the sensor's output. The range applies to the sensor's own reading (bias and
-   payload load included, before the tare), so a tare does not restore headroom.
-   ``saturated`` flags the current sample (any axis clipped, i.e. |value| > range),
-   ``saturations`` counts clipped samples per axis, ``saturated_samples`` counts
-   samples with at least one clipped axis. The clip follows the filter (the order
-   of the chain), so brief peaks are smoothed before they are clipped.
-5. **quantisation** (``resolution_force``, ``resolution_torque``; 0 = off): the
-   reading is rounded to the nearest multiple of the resolution (the ADC count / the
-   transmitted integer counts). The rounded value is kept within the largest multiple
-   of the resolution that does not exceed the range.
-6. **output rate** (``output_decimation`` d ≥ 1): the sensor streams at 1/(d·T)
-   while stages 1–5 run at the control rate 1/T (internal sampling and filtering at
-   the fast rate, as in a real sensor). Samples 0, d, 2d, … are new outputs
-   (``is_new`` True); in between the last output is held (``is_new`` False).
-   ``saturated`` and the saturation counters still follow every internal sample.
-
-Tare (``start_tare(n, expected)``), the "bias"/"zero" command of real sensors: the
-next n *new* outputs (held samples are not new measurements) of stage 6, before the
-tare subtraction, are averaged; the stored ``tare_offset`` is that average MINUS
-``expected``, the static wrench the caller knows to be acting during the tare (the
-raw sensor load of the resting payload: weight and its moment). With the payload at
-rest the average is b + payload load (+ averaged noise), so the offset is ≈ b and the
-output after the tare is the true wrench again: payload compensation downstream then
-gives the contact wrench. ``expected = 0`` is the naive tare, which would also remove
-the payload load (the compensation would then subtract the weight twice). From the
-completing sample on, every output has ``tare_offset`` subtracted (the previous
-offset stays applied while averaging); ``tare_status`` reports 'idle' (never tared),
-'averaging' or 'done', the offset in use and the samples still to average. The model
-does not check that the payload is at rest or that the filter has settled: taring
-during motion or filter transients (e.g. right after a step of the load) is the
-caller's problem and biases the offset. The tare is subtracted after quantisation,
-so tared outputs need not be multiples of the resolution.
+``FtSensorModel.measure`` maps the true wrench the mock-up exerts on the flange,
+[fx, fy, fz, τx, τy, τz] in the sensor frame (before payload compensation), once per
+control period T, through, in this order: 1. bias b; 2. seeded white noise;
+3. 2nd-order Butterworth low-pass (bilinear, pre-warped at ``cutoff_hz``, as Tustin
+state space in increment form; ``filter_coefficients``); 4. clip to ±range per axis
+(``saturated``, ``saturations``); 5. quantisation to the resolution; 6. output every
+d = ``output_decimation`` samples (held in between, ``is_new`` False).
+Tare (``start_tare(n, expected)``): the mean of the next n new outputs minus
+``expected`` (the resting payload's own load) becomes ``tare_offset``, subtracted from
+every later output (after quantisation).
+The stages and the tare in full: docs/physics.md#ft-sensor-model
 """
 
 from __future__ import annotations

@@ -1,32 +1,12 @@
 """Joint actuators: permanent-magnet DC motors + gearbox, PD on the armature voltage. Pure numpy.
 
-Per joint (seed 004, the SCARA model), motor side ω_m = N·q̇:
-    L·di/dt + R·i + Ke·ω_m = V          armature circuit
-    τ_m = Kt·i                           motor torque
-    τ_joint = η·N·Kt·i − b·q̇ − f_c·tanh(q̇/v_c)
-gear ratio N, efficiency η, viscous (b) and Coulomb (f_c, smoothed over v_c) friction at
-the joint. The rotor inertia enters the multibody model as the joint armature N²·J_m.
-
-Voltage law (the drive), per physics substep from the sampled state:
-    V = Ke·N·q̇_d + Kp·(q_d − q) + Kd·(q̇_d − q̇) + V_ff,   |V| ≤ V_max
-with V_ff an optional extra feed-forward (the plant uses R·i_ff: the current of the
-nominal gravity torque and of the friction model at the target). The velocity
-feed-forward Ke·N·q̇_d cancels the back-EMF of the commanded motion, so a constant
-velocity is tracked without error.
-Rewritten as V = Ke·N·q̇ + Kp·e + (Ke·N + Kd)·ė, the loop damping is the total velocity
-gain Ke·N + Kd (> 0); a negative Kd (down to −Ke·N) means partial back-EMF compensation,
-which stiff, light joints need for a well-damped response (``design_gains``).
-
-Electrical integration (exact for V and ω held over the substep h; L/R may be anything):
-    i(t) = i_ss + (i0 − i_ss)·exp(−t·R/L),   i_ss = (V − Ke·ω_m)/R.
-The drive limits the current: once |i| reaches I_max it is held there (the amplifier
-lowers the voltage), the time of reaching it solved exactly. ``advance`` returns the
-mean joint torque over the substep (the exact impulse of the motor torque).
-
-Gain design (``design_gains``): with the joint inertia J (incl. armature), a = η·Kt·N/R and
-τ_e = L/R, the linear loop is τ_e·J/a·s³ + J/a·s² + (Ke·N + Kd)·s + Kp = 0. The pole sum is
-fixed at 1/τ_e (physics of voltage control); placing a pair (ω, ζ) and the third pole at
-p₃ = 1/τ_e − 2ζω gives Kp = p₃·ω²·τ_e·J/a, Kd = (2ζω·p₃ + ω²)·τ_e·J/a − Ke·N.
+Per joint, motor side ω_m = N·q̇ (gear ratio N, efficiency η, friction b, f_c, v_c):
+    L·di/dt + R·i + Ke·ω_m = V,   τ_joint = η·N·Kt·i − b·q̇ − f_c·tanh(q̇/v_c)
+drive, per physics substep: V = Ke·N·q̇_d + Kp·(q_d − q) + Kd·(q̇_d − q̇) + V_ff,
+|V| ≤ V_max, |i| ≤ I_max. ``advance``: exact electrical update over the substep, returns
+the mean joint torque; ``design_gains``: Kp, Kd from pole placement of the
+voltage-controlled loop (J incl. the armature N²·J_m).
+Model, current limit and gain design: docs/physics.md#dc-motor-servos
 """
 
 from __future__ import annotations
