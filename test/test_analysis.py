@@ -22,8 +22,8 @@ import pytest
 
 from conftest import ROOT, next_domain_id, run_graph
 from oossim_ros import loop
-from oossim_ros.analysis import contacts, energy, fidelity
-from oossim_ros.analysis.bag_data import read_bag
+from oossim_ros.analysis import common, contacts, energy, fidelity
+from oossim_ros.wire.bag_reader import read_bag
 from oossim_ros.analysis.report import analyze_bag, compare_table, format_table, to_json
 from oossim_ros.tools import analyze as cli
 
@@ -102,10 +102,10 @@ def test_join_by_stamp_uses_first_of_repeated_stamps_and_common_stamps():
     v1 = np.array([[0.0], [1.0], [99.0], [2.0], [3.0]])
     s2 = np.array([3, 2, 0]) * 1000
     v2 = np.array([[30.0], [20.0], [0.0]])
-    s, (a, b) = energy.join_arrays([s1, s2], [v1, v2])
+    s, (a, b) = common.join_arrays([s1, s2], [v1, v2])
     assert s.tolist() == [0, 2000, 3000]
     assert a[:, 0].tolist() == [0.0, 2.0, 3.0] and b[:, 0].tolist() == [0.0, 20.0, 30.0]
-    s, (a,) = energy.join_arrays([s1], [v1])
+    s, (a,) = common.join_arrays([s1], [v1])
     assert a[:, 0].tolist() == [0.0, 1.0, 2.0, 3.0]      # the retry (99) is dropped
 
 
@@ -142,7 +142,7 @@ def test_cross_correlation_lag_recovers_a_known_shift():
 
 
 def test_analysis_modules_import_no_ros():
-    for name in ('energy', 'contacts', 'fidelity', 'timing', 'report', 'plots'):
+    for name in ('common', 'energy', 'contacts', 'fidelity', 'timing', 'report', 'plots'):
         text = (ROOT / 'oossim_ros' / 'analysis' / f'{name}.py').read_text()
         for ros in ('rclpy', 'geometry_msgs', 'rosbag2', 'diagnostic_msgs'):
             assert f'import {ros}' not in text and f'from {ros}' not in text, (name, ros)
@@ -152,7 +152,7 @@ def test_analysis_modules_name_every_topic_from_topics_py():
     """No graph topic is spelled out in the analysis code: topics.py names them."""
     from oossim_ros.wire import topics
     names = {t.name.lstrip('/') for t in loop.ALL}
-    for name in ('energy', 'contacts', 'fidelity', 'timing', 'report', 'plots', 'sdr'):
+    for name in ('common', 'energy', 'contacts', 'fidelity', 'timing', 'report', 'plots', 'sdr'):
         text = (ROOT / 'oossim_ros' / 'analysis' / f'{name}.py').read_text()
         literals = {x.lstrip('/') for x in re.findall(
             r"""['"](/[a-z_]+(?:/[a-z_]+)*|[a-z_]+(?:/[a-z_]+)+)['"]""", text)}
@@ -204,6 +204,65 @@ def test_record_fields_feed_the_energy_contact_and_plot_series(tmp_path):
     np.testing.assert_array_equal(r['_series']['force.ground_truth'][1][:, 1],
                                   [0, 0, 10, 15, 0, 0])
     assert r['_series']['energy.H_recorded'][1].tolist() == [1.0, 2, 3, 4, 5, 6]
+
+
+def test_summary_reads_steps_force_energy_and_diagnostics(tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from geometry_msgs.msg import WrenchStamped
+    from oossim_interfaces.msg import SatelliteRecord
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from oossim_ros.wire import topics
+    from oossim_ros.wire.bag_writer import BagWriter
+    from oossim_ros.tools.summary import summarize
+    t0, n = 1_700_000_000_000_000_000, 5
+    with BagWriter(tmp_path / 'b') as w:
+        ch = {t: w.add_topic('/' + t.name.lstrip('/'), t.type) for t in (
+            topics.CLOCK, topics.FT_WRENCH, topics.SAT_RECORD, topics.DIAGNOSTICS)}
+        for k in range(n):
+            log = t0 + k * 1_000_000
+            clock = Clock()
+            clock.clock.nanosec = k * 1_000_000
+            wrench = WrenchStamped()
+            wrench.wrench.force.x, wrench.wrench.force.y = (3.0, 4.0) if k == 2 else \
+                (float('nan') if k == 3 else 0.5, 0.0)
+            sat = SatelliteRecord(kinetic_energy=0.25 * k + 1.0)
+            diag = DiagnosticArray(status=[
+                DiagnosticStatus(name='robot_plant', values=[
+                    KeyValue(key='lockstep_retries', value=str(k)),
+                    KeyValue(key='held_commands', value='7')]),
+                DiagnosticStatus(name='robot_plant/timing', values=[
+                    KeyValue(key='steps_per_wall_second', value=str(100 * k))])])
+            for t, m in ((topics.CLOCK, clock), (topics.FT_WRENCH, wrench),
+                         (topics.SAT_RECORD, sat), (topics.DIAGNOSTICS, diag)):
+                w.write(ch[t], serialize_message(m), log, log)
+    s = summarize(tmp_path / 'b')
+    assert (s['steps'], s['lockstep_retries'], s['held_commands']) == (n - 1, n - 1, 7)
+    assert s['steps_per_wall_second'] == 100 * (n - 1) and s['lockstep_misses'] == 0
+    assert s['peak_contact_force'] == 5.0                  # the NaN force is left out
+    assert (s['kinetic_energy_start'], s['kinetic_energy_end']) == (1.0, 2.0)
+    assert s['diagnostics']['robot_plant'] == {'lockstep_retries': '4', 'held_commands': '7'}
+
+
+def test_bag_metrics_contacts_are_the_runs_of_samples_above_1_N():
+    """bag_metrics' thresholds for detect_events: every maximal run of |f| > 1 N is one
+    contact (no hysteresis, no merging)."""
+    from oossim_ros.tools import bag_metrics
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        f = rng.choice([0.0, 0.5, 1.0, np.nextafter(1.0, 2.0), 1.5, 5.0],
+                       size=int(rng.integers(1, 40)))
+        runs, k = [], 0
+        while k < len(f):
+            if f[k] > 1.0:
+                j = k
+                while j + 1 < len(f) and f[j + 1] > 1.0:
+                    j += 1
+                runs.append((k, j))
+                k = j
+            k += 1
+        t = np.arange(len(f)) * 1e-3
+        assert contacts.detect_events(t, f, bag_metrics.CONTACT) == runs, f
 
 
 # --- known answers from real runs ----------------------------------------------------

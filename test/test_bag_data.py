@@ -1,4 +1,4 @@
-"""Tests for oossim_ros.analysis.bag_data (vectorised bag reading) and its benchmark tool."""
+"""Tests for oossim_ros.wire.bag_reader (vectorised bag reading) and its benchmark tool."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ from bag_io import read_topics, stamp_ns
 from conftest import ROOT, next_domain_id, run_graph
 from oossim_ros import loop
 from oossim_ros.wire import topics
-from oossim_ros.analysis.bag_data import FIXED_LAYOUT, BagError, read_bag
+from oossim_ros.wire.bag_reader import FIXED_LAYOUT, BagError, read_bag
 from oossim_ros.wire.bag_writer import BagWriter
 
 T0 = 1_700_000_000_000_000_000
@@ -636,7 +636,7 @@ def test_benchmark_cli_runs(tmp_path):
     out = proc.stdout
     # exit status 1 only if the (here: extrapolated) goal is missed
     assert proc.returncode in (0, 1), out + proc.stderr
-    assert 'bag_data: read_bag + values()' in out and 'mcap_ros2' in out
+    assert 'bag_reader: read_bag + values()' in out and 'mcap_ros2' in out
     assert 'goal: 10-min 1 kHz bag analysed in < 30 s: ' in out
     assert '0 mismatches' in out and 'CDR check' in out
     assert read_bag(keep).count('/clock') == 1200

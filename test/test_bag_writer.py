@@ -489,7 +489,7 @@ def _random_message(rng, typ: str, topic: str):
 def test_many_chunks_and_channels_read_back_identically(tmp_path, compression):
     """24 channels (one never written), ~90 chunks, log times out of order: every reader
     returns exactly what was written."""
-    from oossim_ros.analysis.bag_data import FIXED_LAYOUT, read_bag
+    from oossim_ros.wire.bag_reader import FIXED_LAYOUT, read_bag
     rng = np.random.default_rng(11)
     bag_dir = tmp_path / 'many'
     topics = {f'/c{i:02d}': _TYPES[i % len(_TYPES)] for i in range(24)}
@@ -573,7 +573,7 @@ def test_many_chunks_and_channels_read_back_identically(tmp_path, compression):
 
 
 def _fixed_values(msg) -> list[float]:
-    """The float64s of a fixed-layout message in bag_data's values() order."""
+    """The float64s of a fixed-layout message in bag_reader's values() order."""
     if isinstance(msg, Clock):
         return []
     if isinstance(msg, WrenchStamped):
@@ -614,7 +614,7 @@ def test_chunk_boundaries_at_chunk_size(tmp_path, compression, extra, per_chunk)
 def test_empty_channels(tmp_path):
     """A channel without messages is in the summary and metadata.yaml with count 0 and in no
     chunk; a bag whose channels are all empty has no chunk at all."""
-    from oossim_ros.analysis.bag_data import read_bag
+    from oossim_ros.wire.bag_reader import read_bag
     with BagWriter(tmp_path / 'some', chunk_size=256) as w:
         a = w.add_topic('/a', 'std_msgs/msg/String')
         b = w.add_topic('/b', 'geometry_msgs/msg/WrenchStamped')
@@ -730,8 +730,8 @@ def test_concurrent_writers_and_timer_flushes(tmp_path):
 def test_sigkill_at_an_arbitrary_moment_leaves_a_readable_prefix(tmp_path):
     """The writer is SIGKILLed by another process while it writes (and a timer thread
     flushes): everything up to its last completed flush is read back, in order, by mcap's
-    NonSeekingReader and by analysis.bag_data; what follows is at most lost."""
-    from oossim_ros.analysis.bag_data import read_bag
+    NonSeekingReader and by wire.bag_reader; what follows is at most lost."""
+    from oossim_ros.wire.bag_reader import read_bag
     bag_dir = tmp_path / 'cut'
     script = textwrap.dedent(f"""
         import threading, time

@@ -203,6 +203,6 @@ def test_recorder_killed_leaves_a_readable_bag_and_the_analysis_says_what_was_lo
                        capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert 'file truncated' in r.stdout and 'lost' in r.stdout
-    from oossim_ros.analysis.bag_data import read_bag
+    from oossim_ros.wire.bag_reader import read_bag
     data = read_bag(bag)
     assert data.truncated and data.count('/clock') > 50

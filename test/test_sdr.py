@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from conftest import ROOT, next_domain_id, start_graph, wait_graph
-from oossim_ros.analysis.bag_data import read_bag
+from oossim_ros.wire.bag_reader import read_bag
 from oossim_ros.analysis.sdr import (DURATIONS, SdrInputs, analyze_sdr, compute_sdr,
                                      schedule_duration, sdr_schedule)
 from oossim_ros.blocks.robot.pushes import PushSchedule

@@ -23,8 +23,9 @@ from typing import Any
 import numpy as np
 
 from oossim_ros.wire import topics as graph_topics
-from oossim_ros.analysis.energy import (WRENCH_FIELDS, MissingTopic, bag_name, columns, control_period, join,
-                     kinetic_energy, present, seconds, series)
+from oossim_ros.analysis.common import (WRENCH_FIELDS, MissingTopic, bag_name, control_period,
+                                        present, seconds, series)
+from oossim_ros.analysis.energy import kinetic_energy, satellite_motion
 
 GROUND_TRUTH_ON_N = 1.0      # ground truth has no noise: a low threshold suffices
 GROUND_TRUTH_OFF_N = 0.5
@@ -158,12 +159,7 @@ def analyze_contacts(bag: Any, params: dict[str, dict[str, Any]]
                      'energies skipped')
     else:
         sat = params['satellite_dynamics']
-        if present(bag, graph_topics.SAT_POSE):
-            vs, (tw, pose) = join(bag, graph_topics.SAT_TWIST, graph_topics.SAT_POSE)
-            quat = pose[:, columns(graph_topics.SAT_POSE, 'qw', 'qx', 'qy', 'qz')]
-        else:
-            vs, tw = series(bag, graph_topics.SAT_TWIST)
-            quat = None
+        vs, tw, quat = satellite_motion(bag)   # no /satellite/pose: world axes as body axes
         tr, rot = kinetic_energy(tw, quat, float(sat['mass']), np.reshape(sat['inertia'], (3, 3)))
         energy = tr + rot
     dc = params['delay_channel']

@@ -1,10 +1,8 @@
-"""Energy figures of a recorded run, and the helpers the other analysis modules share.
+"""Energy figures of a recorded run.
 
-Conventions (see README "Node graph and topics"): every message of step k carries the
-stamp k·T; series are aligned by exact stamp (first occurrence of a stamp: a lockstep
-retry re-sends identical messages). F(k) = ``/ft_sensor/wrench`` is the contact wrench
-on the mock-up (world axes, torque about the COM), v1(k) = ``/satellite/twist``,
-v2(k) = ``/tdpa/twist``, both [v; ω] in world axes.
+F(k) = ``/ft_sensor/wrench`` is the contact wrench on the mock-up (world axes, torque
+about the COM), v1(k) = ``/satellite/twist``, v2(k) = ``/tdpa/twist``, both [v; ω] in
+world axes; series joined by exact stamp (:mod:`oossim_ros.analysis.common`).
 
 * kinetic energy H = ½m‖v‖² + ½ω_bᵀIω_b, ω_b = Rᵀω (R from ``/satellite/pose``),
   checked against ``/satellite/record`` kinetic_energy;
@@ -15,8 +13,6 @@ v2(k) = ``/tdpa/twist``, both [v; ω] in world axes.
 * TDPA: W, E_d, W + E_d = ``/tdpa/record`` observed, dissipated, passivity; passivity
   proof = min_t (W + E_d); channel (delay + controller + robot, measured twist) W_c, robot
   share W_p = ``/tdpa/record`` channel, plant; min_t W_c.
-Topics are named by ``oossim_ros.wire.topics`` (a ``Topic`` or a bag name); record fields by
-their names in ``topics.LAYOUTS`` (:func:`columns`).
 Pure (no ROS imports); figures carry their unit in the key (``_J``, ``_s``).
 """
 
@@ -25,165 +21,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import yaml
 
 from oossim_ros.wire import topics as graph_topics
-from oossim_ros.config.schema import NODE_PARAMETERS, defaults
-from oossim_ros.wire.topics import Topic
-from oossim_ros.analysis.bag_data import FIXED_LAYOUT
+from oossim_ros.analysis.common import (QUAT_FIELDS, bag_name, columns, control_period, join,
+                                        join_arrays, present, rotation_matrices, run_parts,
+                                        seconds, series, series_min)
 
-NS_PER_S = 1e9
 PASSIVITY_TOLERANCE_J = 1e-12   # |W + E_d| below this is floating-point rounding
-
-
-class MissingTopic(Exception):
-    """Figures that need topics the bag does not hold (``topics`` names them)."""
-
-    def __init__(self, topics: list[str | Topic], why: str = 'missing'):
-        names = [bag_name(t) for t in topics]
-        super().__init__(f"{why} {', '.join(names)}")
-        self.topics = names
-
-
-# --- shared helpers -------------------------------------------------------------------
-
-WRENCH_FIELDS = graph_topics.LAYOUTS[graph_topics.FT_WRENCH.type]   # fx fy fz tx ty tz
-# the TDPA's per-axis damping β (force axes, torque axes)
-BETA_FIELDS = tuple(f for f in graph_topics.LAYOUTS[graph_topics.TDPA_RECORD.type]
-                    if f.startswith('beta_'))
-
-
-def bag_name(topic: Topic | str) -> str:
-    """The absolute name a graph topic has in a bag (``'/' + topic.name``; ``/clock`` as it
-    is); a string is taken as a bag name already."""
-    if isinstance(topic, Topic):
-        return topic.name if topic.name.startswith('/') else '/' + topic.name
-    return topic
-
-
-def columns(topic: Topic, *fields: str) -> list[int]:
-    """Indices of ``fields`` among the ``values()`` columns of a graph topic's type
-    (``bag_data.FIXED_LAYOUT``: the names of ``topics.LAYOUTS``)."""
-    layout = FIXED_LAYOUT[topic.type]
-    unknown = [f for f in fields if f not in layout]
-    if unknown:
-        raise KeyError(f'{topic.type} has no field {", ".join(unknown)}; fields: '
-                       f'{", ".join(layout)}')
-    return [layout.index(f) for f in fields]
-
-
-def resolve(bag: Any, topic: Topic | str) -> str:
-    """The bag's name of a graph topic: ``topic`` itself, else the one namespaced topic
-    ending in it (a graph run under a namespace); ``topic`` if there is none."""
-    topic = bag_name(topic)
-    if bag.has(topic):
-        return topic
-    if topic == bag_name(graph_topics.CLOCK):
-        return topic
-    hits = [t for t in getattr(bag, 'topics', {}) if t.endswith(topic)]
-    return hits[0] if len(hits) == 1 else topic
-
-
-def present(bag: Any, topic: Topic | str) -> bool:
-    """The bag holds at least one message on ``topic``."""
-    name = resolve(bag, topic)
-    return bool(bag.has(name)) and bag.count(name) > 0
-
-
-def require(bag: Any, *topics: Topic | str) -> None:
-    missing = [t for t in topics if not present(bag, t)]
-    if missing:
-        raise MissingTopic(missing)
-
-
-def first_occurrences(stamps: np.ndarray) -> np.ndarray:
-    """Indices of the first message of every distinct stamp, in stamp order."""
-    _, idx = np.unique(np.asarray(stamps, np.int64), return_index=True)
-    return idx
-
-
-def join_arrays(stamps: list[np.ndarray], values: list[np.ndarray]
-                ) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Exact-time join: the stamps common to every series, each series' rows there."""
-    firsts = [first_occurrences(s) for s in stamps]
-    common = np.asarray(stamps[0], np.int64)[firsts[0]]
-    for s, f in zip(stamps[1:], firsts[1:]):
-        common = np.intersect1d(common, np.asarray(s, np.int64)[f], assume_unique=True)
-    out = []
-    for s, f, v in zip(stamps, firsts, values):
-        s_u = np.asarray(s, np.int64)[f]
-        pos = np.searchsorted(s_u, common)
-        out.append(np.asarray(v)[f][pos])
-    return common, out
-
-
-def join(bag: Any, *topics: Topic | str) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Stamps (ns) common to ``topics`` and each topic's ``values`` there."""
-    require(bag, *topics)
-    names = [resolve(bag, t) for t in topics]
-    stamps, vals = join_arrays([bag.stamp(t) for t in names], [bag.values(t) for t in names])
-    if len(stamps) == 0:
-        raise MissingTopic(list(topics), 'no common stamps in')
-    return stamps, vals
-
-
-def series(bag: Any, topic: Topic | str, *fields: str) -> tuple[np.ndarray, np.ndarray]:
-    """(stamps ns, values) of one topic, one row per distinct stamp; with ``fields`` (a
-    graph ``Topic``'s field names, :func:`columns`) only those columns, in that order."""
-    s, (v,) = join(bag, topic)
-    if fields:
-        if not isinstance(topic, Topic):
-            raise TypeError('series(..., fields) needs a topics.Topic (its type names them)')
-        v = v[:, columns(topic, *fields)]
-    return s, v
-
-
-def seconds(stamps_ns: np.ndarray) -> np.ndarray:
-    return np.asarray(stamps_ns, np.int64) / NS_PER_S
-
-
-def node_parameters(bag: Any) -> tuple[dict[str, dict[str, Any]], list[str]]:
-    """Every node's effective parameters (defaults overlaid with what the bag stores:
-    ``oossim.run_parameters``, else ``oossim_nodes``) and notes about their source."""
-    params = {node: defaults(node) for node in NODE_PARAMETERS}
-    notes: list[str] = []
-    meta = getattr(bag, 'metadata', {}) or {}
-    stored: dict[str, dict[str, Any]] = {}
-    text = (meta.get('oossim') or {}).get('run_parameters', '')
-    if text:
-        try:
-            doc = yaml.safe_load(text) or {}
-            for node, body in doc.items():
-                if isinstance(body, dict):
-                    stored[node.strip('/')] = dict(body.get('ros__parameters') or {})
-        except yaml.YAMLError as exc:
-            notes.append(f'run_parameters unreadable ({exc.__class__.__name__})')
-    if not stored:
-        for text in (meta.get('oossim_nodes') or {}).values():
-            try:
-                doc = yaml.safe_load(text) or {}
-            except yaml.YAMLError:
-                continue
-            if isinstance(doc, dict) and 'node' in doc:
-                stored[str(doc['node']).rsplit('/', 1)[-1]] = dict(doc.get('parameters') or {})
-    if not stored:
-        notes.append('no stored run parameters: node defaults assumed')
-    for node, values in stored.items():
-        if node in params:
-            params[node].update(values)
-    return params, notes
-
-
-def control_period(params: dict[str, dict[str, Any]]) -> float:
-    return float(params['robot_plant']['control_period'])
-
-
-def series_min(t: np.ndarray, x: np.ndarray) -> tuple[float, float]:
-    """(min of x, time of its first occurrence); NaNs if empty."""
-    if len(x) == 0:
-        return float('nan'), float('nan')
-    k = int(np.argmin(x))
-    return float(x[k]), float(t[k])
 
 
 # --- pure energy functions ------------------------------------------------------------
@@ -202,21 +46,20 @@ def kinetic_energy(twist: np.ndarray, quat_wxyz: np.ndarray | None, mass: float,
     return trans, rot
 
 
-def rotation_matrices(quat_wxyz: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) body-to-world rotation matrices of unit quaternions (w, x, y, z)."""
-    q = np.atleast_2d(np.asarray(quat_wxyz, float))
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], 1)
-
-
 def port_energy(wrench: np.ndarray, twist: np.ndarray, period: float) -> np.ndarray:
     """Cumulative Σ T·F(k)ᵀv(k) (J), 6-D power (force·velocity + torque·ω)."""
     return np.cumsum(period * np.einsum('ij,ij->i', np.asarray(wrench, float)[:, :6],
                                         np.asarray(twist, float)[:, :6]))
+
+
+def satellite_motion(bag: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(stamps, twist, attitude w x y z) of the satellite; attitude None without
+    ``/satellite/pose``."""
+    if present(bag, graph_topics.SAT_POSE):
+        s, (tw, pose) = join(bag, graph_topics.SAT_TWIST, graph_topics.SAT_POSE)
+        return s, tw, pose[:, columns(graph_topics.SAT_POSE, *QUAT_FIELDS)]
+    s, tw = series(bag, graph_topics.SAT_TWIST)
+    return s, tw, None
 
 
 # --- the energy section ---------------------------------------------------------------
@@ -224,11 +67,8 @@ def port_energy(wrench: np.ndarray, twist: np.ndarray, period: float) -> np.ndar
 def _kinetic(bag: Any, params: dict, out: dict, ser: dict, notes: list[str]) -> None:
     sat = params['satellite_dynamics']
     mass, inertia = float(sat['mass']), np.reshape(sat['inertia'], (3, 3))
-    if present(bag, graph_topics.SAT_POSE):
-        s, (tw, pose) = join(bag, graph_topics.SAT_TWIST, graph_topics.SAT_POSE)
-        quat = pose[:, columns(graph_topics.SAT_POSE, 'qw', 'qx', 'qy', 'qz')]
-    else:
-        s, tw = series(bag, graph_topics.SAT_TWIST)
+    s, tw, quat = satellite_motion(bag)
+    if quat is None:
         quat = np.tile(sat['initial_orientation'], (len(s), 1))
         notes.append(f'energy: {bag_name(graph_topics.SAT_POSE)} missing, rotational energy '
                      'uses the initial attitude')
@@ -320,16 +160,11 @@ def analyze_energy(bag: Any, params: dict[str, dict[str, Any]]
     """(figures, time series for plots, {part: why skipped}, notes) of the energy section."""
     out: dict[str, Any] = {}
     ser: dict[str, tuple] = {}
-    skipped: dict[str, str] = {}
     notes: list[str] = []
-    parts = (('kinetic', lambda: _kinetic(bag, params, out, ser, notes)),
-             ('port', lambda: _ports(bag, params, out, ser)),
-             ('integrator', lambda: _integrator(bag, params, out, ser)),
-             ('tdpa', lambda: _tdpa(bag, params, out, ser)),
-             ('channel', lambda: _channel(bag, params, out, ser)))
-    for name, fn in parts:
-        try:
-            fn()
-        except MissingTopic as exc:
-            skipped[f'energy.{name}'] = str(exc)
+    skipped = run_parts('energy', (
+        ('kinetic', lambda: _kinetic(bag, params, out, ser, notes)),
+        ('port', lambda: _ports(bag, params, out, ser)),
+        ('integrator', lambda: _integrator(bag, params, out, ser)),
+        ('tdpa', lambda: _tdpa(bag, params, out, ser)),
+        ('channel', lambda: _channel(bag, params, out, ser))))
     return out, ser, skipped, notes

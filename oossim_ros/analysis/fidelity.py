@@ -23,11 +23,12 @@ import numpy as np
 
 from oossim_ros.wire import topics as graph_topics
 from oossim_ros.blocks.satellite.rigid_body import RigidBody
-from oossim_ros.analysis.energy import (MissingTopic, bag_name, columns, control_period, join, join_arrays,
-                     present, rotation_matrices, seconds, series)
+from oossim_ros.analysis.common import (QUAT_FIELDS, MissingTopic, bag_name, columns,
+                                        control_period, join, join_arrays, present,
+                                        rotation_matrices, run_parts, seconds, series)
 
 AXES = graph_topics.LAYOUTS[graph_topics.SAT_TWIST.type]   # vx vy vz wx wy wz
-QUAT = columns(graph_topics.TCP_POSE, 'qw', 'qx', 'qy', 'qz')   # of a PoseStamped's values
+QUAT = columns(graph_topics.TCP_POSE, *QUAT_FIELDS)   # of a PoseStamped's values
 REFERENCE_SUBSTEPS = 1   # one RK4 step per sample: local error ~(ωT)⁵, far below the drift
 
 
@@ -224,12 +225,7 @@ def analyze_fidelity(bag: Any, params: dict[str, dict[str, Any]]
     """(figures, series for plots, {part: why skipped}) of the fidelity section."""
     out: dict[str, Any] = {}
     ser: dict[str, tuple] = {}
-    skipped: dict[str, str] = {}
-    for name, fn in (('command', lambda: _command(bag, out, ser)),
-                     ('achieved', lambda: _achieved(bag, params, out, ser)),
-                     ('drift', lambda: _drift(bag, params, out, ser))):
-        try:
-            fn()
-        except MissingTopic as exc:
-            skipped[f'fidelity.{name}'] = str(exc)
+    skipped = run_parts('fidelity', (('command', lambda: _command(bag, out, ser)),
+                                     ('achieved', lambda: _achieved(bag, params, out, ser)),
+                                     ('drift', lambda: _drift(bag, params, out, ser))))
     return out, ser, skipped

@@ -18,13 +18,14 @@ import numpy as np
 from oossim_ros import loop
 from oossim_ros.wire import topics as graph_topics
 from oossim_ros.analysis.contacts import analyze_contacts
-from oossim_ros.analysis.energy import (BETA_FIELDS, MissingTopic, analyze_energy, bag_name, node_parameters,
-                     present, resolve, seconds, series as topic_series)
+from oossim_ros.analysis.common import (BETA_FIELDS, MissingTopic, bag_name, node_parameters,
+                                        present, resolve, seconds, series as topic_series)
+from oossim_ros.analysis.energy import analyze_energy
 from oossim_ros.analysis.fidelity import analyze_fidelity
 from oossim_ros.analysis.timing import analyze_timing
 
 if TYPE_CHECKING:
-    from oossim_ros.analysis.bag_data import BagData
+    from oossim_ros.wire.bag_reader import BagData
 
 Result = dict[str, Any]
 
@@ -78,7 +79,7 @@ def _sdr(bag: Any, result: Result) -> None:
 
 
 def analyze_bag(bag: BagData) -> Result:
-    """Every figure of one bag (a ``bag_data.BagData``); missing topics skip only the
+    """Every figure of one bag (a ``bag_reader.BagData``); missing topics skip only the
     parts that need them (listed in ``skipped`` and ``notes``)."""
     params, pnotes = node_parameters(bag)
     notes: list[str] = [str(n) for n in (getattr(bag, 'notes', []) or [])]

@@ -37,8 +37,10 @@ from typing import Any
 import numpy as np
 
 from oossim_ros.wire import topics as graph_topics
+from oossim_ros.wire.bag_reader import BagError, read_bag
 from oossim_ros.blocks.robot.pushes import PULSE_FIELDS, PushSchedule
 from oossim_ros.blocks.rotation import to_matrix
+from oossim_ros.analysis.common import QUAT_FIELDS, WRENCH_FIELDS, resolve
 
 DURATIONS = (0.005, 0.017, 0.051)        # s, the paper's 5, 17, 51 ms
 PEAK_FORCE = 40.0                        # N, half-sine peak of the force pulses
@@ -55,8 +57,6 @@ TOPIC_TCP_TWIST = graph_topics.TCP_TWIST.name
 TOPIC_TCP_POSE = graph_topics.TCP_POSE.name
 TOPIC_SAT_TWIST = graph_topics.SAT_TWIST.name
 TOPIC_SAT_POSE = graph_topics.SAT_POSE.name
-WRENCH_FIELDS = graph_topics.LAYOUTS[graph_topics.FT_WRENCH.type]   # fx fy fz tx ty tz
-QUAT_FIELDS = ('qw', 'qx', 'qy', 'qz')     # bag_data's PoseStamped columns
 
 
 # --- the experiment's schedule ------------------------------------------------------
@@ -373,13 +373,10 @@ def _missing(inp: SdrInputs, k0: int, ke: int, km: int) -> list[str]:
 # --- from a bag -------------------------------------------------------------------------
 def _topic(bag: Any, name: str) -> str:
     """The bag's topic for a graph-relative name (exact '/name', else a namespaced one)."""
-    if bag.has('/' + name):
-        return '/' + name
-    hits = [t for t in bag.topics if t.endswith('/' + name)]
-    if len(hits) != 1:
-        from oossim_ros.analysis.bag_data import BagError
+    topic = resolve(bag, '/' + name)
+    if not bag.has(topic):
         raise BagError(f'{bag.path}: no (unique) topic {name!r}; has {sorted(bag.topics)}')
-    return hits[0]
+    return topic
 
 
 def _on_grid(bag: Any, name: str, period: float, n: int,
@@ -403,7 +400,6 @@ def inputs_from_bag(bag: Any, settle_steps: int = 0) -> SdrInputs | None:
     try:
         params = yaml.safe_load(bag.metadata['oossim']['run_parameters']) or {}
     except KeyError:
-        from oossim_ros.analysis.bag_data import BagError
         raise BagError(f'{bag.path}: no run parameters (metadata oossim/run_parameters); '
                        'not a bag of this project') from None
 
@@ -440,7 +436,6 @@ def analyze_sdr(bag: Any, settle_steps: int = 0) -> SdrResult | None:
     """SDR experiment of a recorded run (a BagData or a bag path); None without
     half-sine pushes. ``settle_steps``: robot sample = first after the pulse + this."""
     if isinstance(bag, (str, Path)):
-        from oossim_ros.analysis.bag_data import read_bag
         bag = read_bag(bag)
     inp = inputs_from_bag(bag, settle_steps)
     return None if inp is None else compute_sdr(inp)

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from oossim_ros.wire import topics as graph_topics
-from oossim_ros.analysis.energy import bag_name, control_period, join_arrays, present, resolve, series
+from oossim_ros.analysis.common import (bag_name, control_period, join_arrays, present, resolve,
+                                        series)
 
 LATE_FACTOR = 1.5
 SKIP_RATE_TOPICS = tuple(bag_name(t) for t in (graph_topics.DIAGNOSTICS,

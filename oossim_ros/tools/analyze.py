@@ -48,8 +48,8 @@ def _unique_names(results: list[dict[str, Any]]) -> list[str]:
 
 
 def _load(path: str) -> dict[str, Any]:
-    from oossim_ros.analysis.bag_data import BagError, read_bag
-    from oossim_ros.analysis.energy import node_parameters, present
+    from oossim_ros.wire.bag_reader import BagError, read_bag
+    from oossim_ros.analysis.common import node_parameters, present
     from oossim_ros.analysis.report import analyze_bag, expected_topics
     try:
         bag = read_bag(path)

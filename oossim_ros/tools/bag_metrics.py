@@ -8,10 +8,13 @@ from pathlib import Path
 import numpy as np
 
 from oossim_ros.wire import topics
-from oossim_ros.analysis.bag_data import read_bag
-from oossim_ros.analysis.energy import columns, join
+from oossim_ros.wire.bag_reader import read_bag
+from oossim_ros.analysis.common import columns, join, seconds
+from oossim_ros.analysis.contacts import Thresholds, detect_events
 
-CONTACT_FORCE_N = 1.0   # |ground-truth contact force| above this: in contact
+# in contact while |ground-truth contact force| > 1 N: the contact ends at the first sample
+# not above (off just above on: no hysteresis), contacts are not merged
+CONTACT = Thresholds(on_N=1.0, off_N=float(np.nextafter(1.0, np.inf)), min_gap_s=0.0)
 
 
 @dataclass
@@ -25,29 +28,16 @@ class RunMetrics:
     min_channel: float                   # min over time of W_c (delay + controller + robot)
 
 
-def contact_intervals(force: np.ndarray) -> list[tuple[int, int]]:
-    on = np.linalg.norm(force[:, :3], axis=1) > CONTACT_FORCE_N
-    edges = np.flatnonzero(np.diff(on.astype(int)))
-    starts = list(edges[on[edges + 1]] + 1) if len(edges) else []
-    if on[0]:
-        starts.insert(0, 0)
-    out = []
-    for s in starts:
-        rest = np.flatnonzero(~on[s:])
-        out.append((int(s), int(s + rest[0] - 1) if len(rest) else len(on) - 1))
-    return out
-
-
 def run_metrics(bag: Path, period: float) -> RunMetrics:
     """Series joined by stamp (a lockstep re-send counts once)."""
-    _, (plant, sat, tdpa, v1, v2) = join(
+    stamps, (plant, sat, tdpa, v1, v2) = join(
         read_bag(bag), topics.PLANT_RECORD, topics.SAT_RECORD, topics.TDPA_RECORD,
         topics.SAT_TWIST, topics.TDPA_TWIST)
     contact = plant[:, columns(topics.PLANT_RECORD, 'fx', 'fy', 'fz')]   # ground truth
     ke = sat[:, columns(topics.SAT_RECORD, 'kinetic_energy')[0]]
     passivity, channel = tdpa[:, columns(topics.TDPA_RECORD, 'passivity', 'channel')].T
     n = len(ke)
-    contacts = contact_intervals(contact)
+    contacts = detect_events(seconds(stamps), np.linalg.norm(contact, axis=1), CONTACT)
     ratios = [float(ke[min(b + 1, n - 1)] / ke[max(a - 1, 0)]) for a, b in contacts]
     k = int(np.argmin(passivity))
     err = np.linalg.norm(v2 - v1, axis=1)

@@ -22,17 +22,16 @@ import time
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
 
 from oossim_ros import loop
-from oossim_ros.wire import cdr, topics
+from oossim_ros.wire import topics
+from oossim_ros.wire.bag_reader import read_bag
+from oossim_ros.analysis.common import bag_name
 from oossim_ros.tools.hop_floor import CHAIN_HOPS, measure as hop_floor
 from oossim_ros.tools.loop_ceiling import ceiling_steps_per_second
 from oossim_ros.tools.summary import summarize
 
 ROOT = Path(__file__).resolve().parents[2]
-_AGE = len(topics.LAYOUTS[topics.PLANT_RECORD.type]) - 1
-_DELAY = topics.LAYOUTS[topics.DELAY_RECORD.type].index('command_delay')
 
 
 def _processes(domain: int) -> dict[int, str]:
@@ -101,16 +100,21 @@ def timing(s: dict) -> dict[str, float]:
     return {k: float(v) for k, v in s['diagnostics'].get('robot_plant/timing', {}).items()}
 
 
-def _messages(bag: Path, names: list[str]):
-    with open(next(bag.glob('*.mcap')), 'rb') as f:
-        for _, ch, m in make_reader(f).iter_messages(topics=names):
-            yield ch.topic, m.log_time, m.data
+def _record_column(data, topic: topics.Topic, field: str) -> dict[int, float]:
+    """{stamp ns: the record's ``field``} of one graph topic (empty if not recorded)."""
+    name = bag_name(topic)
+    if not data.has(name):
+        return {}
+    return dict(zip(data.stamp(name).tolist(),
+                    data.values(name)[:, data.column(name, field)].tolist()))
 
 
 def steady_cpu(bag: Path, sampler: CpuSampler) -> tuple[dict[str, float], int, float]:
     """CPU µs per step of each process between the samples at 20 % and 90 % of the
     stepping (from the /clock log times), the steps between them and steps/s."""
-    log = np.array([t for _, t, _ in _messages(bag, ['/clock'])])
+    data = read_bag(bag)
+    clock = bag_name(topics.CLOCK)
+    log = data.log_time(clock) if data.has(clock) else np.zeros(0, np.int64)
     if len(log) < 10 or len(sampler.samples) < 4:
         return {}, 0, 0.0
     t0, t1 = log[0] + 0.2 * (log[-1] - log[0]), log[0] + 0.9 * (log[-1] - log[0])
@@ -128,12 +132,9 @@ def realtime_figures(bag: Path, summary: dict, period: float, delay_s: float) ->
     command's step plus the command's own transport lag) against the configured delay."""
     tm = timing(summary)
     steps = max(summary['steps'], 1)
-    age: dict[int, float] = {}
-    delay: dict[int, float] = {}
-    for topic, _, data in _messages(bag, ['/' + topics.PLANT_RECORD.name,
-                                          '/' + topics.DELAY_RECORD.name]):
-        st = cdr.decode_stamped(data, _AGE + 1 if 'robot' in topic else _DELAY + 1)
-        (age if 'robot' in topic else delay)[st.stamp_ns] = float(st.values[-1])
+    data = read_bag(bag)
+    age = _record_column(data, topics.PLANT_RECORD, 'command_age')
+    delay = _record_column(data, topics.DELAY_RECORD, 'command_delay')
     achieved = []
     for stamp, a in age.items():
         cmd = stamp - int(round(a * 1e9))

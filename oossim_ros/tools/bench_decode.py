@@ -1,4 +1,4 @@
-"""Benchmark: bag decoding with oossim_ros.analysis.bag_data versus plain mcap_ros2.
+"""Benchmark: bag decoding with oossim_ros.wire.bag_reader versus plain mcap_ros2.
 
     python -m oossim_ros.tools.bench_decode [--minutes 10] [--rate 1000] [--keep DIR]
                                             [--mcap-ros2-limit 500000] [--flush-steps 500]
@@ -86,8 +86,8 @@ def _float_paths(cls, prefix: str = '') -> list[str]:
 def fields(type_name: str) -> tuple[str, ...]:
     """Message paths of the float64 fields of a fixed-layout type, in the column order of
     BagData.values(): the message definition's float64s in CDR order are the fields
-    ``topics.LAYOUTS`` names, which bag_data.FIXED_LAYOUT orders as columns."""
-    from oossim_ros.analysis.bag_data import FIXED_LAYOUT
+    ``topics.LAYOUTS`` names, which bag_reader.FIXED_LAYOUT orders as columns."""
+    from oossim_ros.wire.bag_reader import FIXED_LAYOUT
     if type_name == topics.CLOCK.type:
         return ()
     paths = _float_paths(message_class(type_name))
@@ -242,7 +242,7 @@ def synthesize(bag_dir: str | Path, minutes: float = 10.0, rate: float = 1000.0,
 
     import yaml
 
-    from oossim_ros.analysis.bag_data import FIXED_LAYOUT
+    from oossim_ros.wire.bag_reader import FIXED_LAYOUT
     from oossim_ros.wire.bag_writer import BagWriter
 
     rng = np.random.default_rng(seed)
@@ -342,13 +342,13 @@ def synthesize(bag_dir: str | Path, minutes: float = 10.0, rate: float = 1000.0,
 def check_cdr(bag_dir: Path, temps: list[Template], window: int = 3000) -> int:
     """Check the first and last ``window`` messages with rclpy; raise on any difference.
 
-    Each raw CDR (read with mcap's own reader) must deserialize to what bag_data returns and
+    Each raw CDR (read with mcap's own reader) must deserialize to what bag_reader returns and
     serialize back to the very same bytes.
     """
     from mcap.reader import make_reader
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from oossim_ros.analysis.bag_data import read_bag
+    from oossim_ros.wire.bag_reader import read_bag
     bag = read_bag(bag_dir)
     by_topic = {tp.topic: tp for tp in temps}
     allt = np.sort(np.concatenate([bag.log_time(t) for t in by_topic]))
@@ -367,13 +367,13 @@ def check_cdr(bag_dir: Path, temps: list[Template], window: int = 3000) -> int:
                       and same_but_padding(serialize_message(msg), m.data, tp.padding)
                       and np.array_equal(vals, bag.values(ch.topic)[i]))
                 if not ok:
-                    raise RuntimeError(f'{ch.topic} message {i}: rclpy and bag_data disagree')
+                    raise RuntimeError(f'{ch.topic} message {i}: rclpy and bag_reader disagree')
                 checked += 1
     return checked
 
 
 def time_ours(bag_dir: Path) -> tuple[float, int, object]:
-    from oossim_ros.analysis.bag_data import FIXED_LAYOUT, read_bag
+    from oossim_ros.wire.bag_reader import FIXED_LAYOUT, read_bag
     t = time.perf_counter()
     bag = read_bag(bag_dir)
     for topic, typ in bag.topics.items():
@@ -461,7 +461,7 @@ def main(argv: list[str] | None = None) -> int:
               f'{time.perf_counter() - t:.1f} s', flush=True)
         checked = check_cdr(bag_dir, gen['templates'])
         print(f'  CDR check: {checked} messages (first and last) deserialized by rclpy match '
-              'their intended values and bag_data', flush=True)
+              'their intended values and bag_reader', flush=True)
         return _timings(a, bag_dir, a.minutes * a.rate / 1000.0)
     finally:
         if tmp is not None:
@@ -482,10 +482,10 @@ def _timings(a, bag_dir: Path, minutes: float | None) -> int:
         minutes = steps / 60_000.0
         print(f'bag {bag_dir}: {ours_n:,} messages, {size / 1e6:.1f} MB, '
               f'{steps:,} clock steps ({minutes:.2f} min at 1 kHz)')
-    from oossim_ros.analysis import bag_data
-    from oossim_ros.analysis.bag_data import FIXED_LAYOUT
-    rows = [_row('bag_data: read_bag + values()', ours_n, ours_s,
-                 f'CPU {ours_cpu:.2f} s (main + {bag_data._WORKERS} decompression threads)')]
+    from oossim_ros.wire import bag_reader
+    from oossim_ros.wire.bag_reader import FIXED_LAYOUT
+    rows = [_row('bag_reader: read_bag + values()', ours_n, ours_s,
+                 f'CPU {ours_cpu:.2f} s (main + {bag_reader._WORKERS} decompression threads)')]
     if bag.notes:
         print('  notes:', *bag.notes, sep='\n    ')
     m_n = 0

@@ -6,44 +6,28 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 
 from oossim_ros.wire import topics
-from oossim_ros.analysis.energy import bag_name
+from oossim_ros.wire.bag_reader import read_bag
+from oossim_ros.analysis.common import bag_name
 
 CLOCK, WRENCH, SATELLITE, DIAGNOSTICS = (bag_name(t) for t in (
     topics.CLOCK, topics.FT_WRENCH, topics.SAT_RECORD, topics.DIAGNOSTICS))
-WANTED = (CLOCK, WRENCH, SATELLITE, DIAGNOSTICS)
-
-
-def mcap_file(bag: Path) -> Path:
-    if bag.is_file():
-        return bag
-    files = sorted(bag.glob('*.mcap'))
-    if not files:
-        raise FileNotFoundError(f'no .mcap file in {bag}')
-    return files[0]
 
 
 def summarize(bag: Path) -> dict:
-    steps = 0
+    data = read_bag(bag)
+    steps = data.count(CLOCK) if data.has(CLOCK) else 0
     peak_force = 0.0
-    energy = []
-    diag: dict[str, dict[str, str]] = {}
-    with open(mcap_file(bag), 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for _, channel, _, msg in reader.iter_decoded_messages(topics=list(WANTED)):
-            if channel.topic == CLOCK:
-                steps += 1
-            elif channel.topic == WRENCH:
-                fo = msg.wrench.force
-                peak_force = max(peak_force, float(np.linalg.norm([fo.x, fo.y, fo.z])))
-            elif channel.topic == SATELLITE:
-                energy.append(msg.kinetic_energy)
-            else:
-                for st in msg.status:
-                    diag[st.name] = {kv.key: kv.value for kv in st.values}
+    if data.has(WRENCH):   # NaN forces are left out
+        force = np.linalg.norm(data.values(WRENCH)[:, :3], axis=1)
+        peak_force = float(np.fmax.reduce(force, initial=0.0))
+    energy = data.values(SATELLITE)[:, data.column(SATELLITE, 'kinetic_energy')] \
+        if data.has(SATELLITE) else []
+    diag: dict[str, dict[str, str]] = {}   # the last status of each name
+    for msg in data.messages(DIAGNOSTICS) if data.has(DIAGNOSTICS) else []:
+        for st in msg.status:
+            diag[st.name] = {kv.key: kv.value for kv in st.values}
     plant = diag.get('robot_plant', {})
     return {'steps': max(steps - 1, 0), 'lockstep_retries': int(plant.get('lockstep_retries', 0)),
             'lockstep_misses': int(plant.get('lockstep_misses', 0)),
@@ -52,8 +36,8 @@ def summarize(bag: Path) -> dict:
             'steps_per_wall_second': int(diag.get('robot_plant/timing', {}).get(
                 'steps_per_wall_second', 0)),
             'peak_contact_force': peak_force,
-            'kinetic_energy_start': energy[0] if energy else float('nan'),
-            'kinetic_energy_end': energy[-1] if energy else float('nan'),
+            'kinetic_energy_start': float(energy[0]) if len(energy) else float('nan'),
+            'kinetic_energy_end': float(energy[-1]) if len(energy) else float('nan'),
             'diagnostics': diag}
 
 

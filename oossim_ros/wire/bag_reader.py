@@ -1,6 +1,9 @@
-"""Fast, vectorised reading of the project's rosbag2 MCAP bags into numpy arrays.
+"""The reader of the project's rosbag2 MCAP bags (``bag_writer`` writes them), for the
+analysis and the tools: every topic as numpy arrays.
 
-``read_bag(path)`` parses the MCAP file(s) at record level (no Python object per message):
+``read_bag(path)`` parses the MCAP file(s) at record level, no Python object per message
+(``mcap``'s ``StreamReader`` makes one per record: walking the records alone takes ~3x as
+long as all of ``read_bag``):
 
 * a sequential walk over the top-level records (magic, then ``opcode u8, length u64,
   content``) collects Schema, Channel, Chunk, Message Index and Metadata records; it needs
@@ -23,7 +26,7 @@
 
 Other types (JointState, DiagnosticArray, String, ...) keep only their log times (and header
 stamps, if the header is the first field); :meth:`BagData.messages` decodes them on demand
-with ``mcap_ros2`` (re-reading only the chunks that hold the topic).
+with ``mcap_ros2`` (re-reading only the chunks that hold the topic, located as above).
 
 Arrays are sorted by log time (stable: ties keep the recorded order) and read-only (they are
 the cached data; ``.copy()`` them to modify in place).  Topic names may be given with or
@@ -618,6 +621,24 @@ class _McapFile:
         self.notes.append(f'{self.path.name}: {where}: malformed records at offset {s}; '
                           f'{e - s} bytes skipped')
 
+    def loose_records(self, buf: np.ndarray) -> dict:
+        """Top-level (unchunked) message records of the file ``buf``: {channel id: (offsets,
+        record lengths)}, by offset."""
+        loose = sorted(self.loose, key=lambda x: x[1])
+        off = np.array([x[1] for x in loose], np.int64)
+        chan = np.array([x[0] for x in loose], np.int64)
+        rlen = _records_view(buf, _INDEX_DT)[off]['len'].astype(np.int64)
+        return _group(off, chan, rlen)
+
+    def records_of(self, mm, no: int) -> tuple[Any, dict]:
+        """(buffer, {channel id: (offsets, record lengths)}) of chunk ``no`` (-1: the
+        top-level messages, in the file itself); the chunk's CRC is not checked."""
+        if no < 0:
+            return mm, self.loose_records(np.frombuffer(mm, np.uint8))
+        ck = self.chunks[no]
+        raw = self.chunk_data(mm, ck, check_crc=False)
+        return raw, self.locate(mm, ck, raw, raw)
+
     # -- decoding pass ----------------------------------------------------------------------
     def decode(self, mm, accs: dict[str, _Acc]) -> None:
         """Decode every chunk (and top-level messages) into the per-topic accumulators.
@@ -646,15 +667,10 @@ class _McapFile:
                 base += ck.size
             self._decode_batch(batch, accs)
         if self.loose:
-            loose = sorted(self.loose, key=lambda x: x[1])
-            off = np.array([x[1] for x in loose], np.int64)
-            chan = np.array([x[0] for x in loose], np.int64)
             buf = np.frombuffer(mm, np.uint8)
-            hdr = _records_view(buf, _INDEX_DT)[off]
-            rlen = hdr['len'].astype(np.int64)
-            for cid, (offs, rl) in _group(off, chan, rlen).items():
+            for cid, (offs, rl) in self.loose_records(buf).items():
                 self._decode_channel({-1}, cid, mm, buf, offs, rl, accs)
-            del buf, hdr
+            del buf
         if self.unknown_channel_msgs:
             self.notes.append(f'{self.path.name}: {self.unknown_channel_msgs} messages on '
                               'channels without a Channel record were skipped')
@@ -1075,18 +1091,7 @@ class BagData:
             mm = f.open()
             try:
                 for no in sorted(wanted):
-                    if no >= 0:
-                        ck = f.chunks[no]
-                        raw = f.chunk_data(mm, ck, check_crc=False)
-                        groups = f.locate(mm, ck, raw, np.frombuffer(raw, np.uint8))
-                    else:
-                        raw = mm
-                        loose = sorted(f.loose, key=lambda x: x[1])
-                        groups = {}
-                        for cid in cids:
-                            o = [x[1] for x in loose if x[0] == cid]
-                            groups[cid] = (np.array(o, np.int64), np.array(
-                                [_U64.unpack_from(mm, x + 1)[0] for x in o], np.int64))
+                    raw, groups = f.records_of(mm, no)
                     for cid in cids:
                         if cid not in groups:
                             continue
