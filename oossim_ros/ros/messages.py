@@ -5,7 +5,6 @@ the hot path. Input validity checks."""
 from __future__ import annotations
 
 import importlib
-from typing import Sequence
 
 import numpy as np
 
@@ -40,23 +39,3 @@ def read_fields(data: bytes, n: int) -> np.ndarray:
 def pose_quaternion(values: np.ndarray) -> np.ndarray:
     """PoseStamped fields -> attitude (w, x, y, z)."""
     return values[[6, 3, 4, 5]]
-
-
-def _floats(vec) -> list[float]:
-    return vec.tolist() if isinstance(vec, np.ndarray) else [float(x) for x in vec]
-
-
-def wrench_msg(vec, ns: int, frame: str) -> bytes:
-    return cdr.encode_stamped(ns, frame, _floats(vec))
-
-
-twist_msg = accel_msg = wrench_msg     # the same layout: header + 6 float64 [linear; angular]
-
-
-def pose_msg(position, quat_wxyz: Sequence[float], ns: int, frame: str) -> bytes:
-    w, x, y, z = _floats(quat_wxyz)
-    return cdr.encode_stamped(ns, frame, _floats(position) + [x, y, z, w])
-
-
-def vector3_msg(x: float, y: float, z: float, ns: int, frame: str) -> bytes:
-    return cdr.encode_stamped(ns, frame, [float(x), float(y), float(z)])

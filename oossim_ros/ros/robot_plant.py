@@ -60,6 +60,7 @@ class RobotPlantNode(OossimNode):
             messages.message_class(port.topic.type), port.topic.name, writer_qos(port.topic))
             for port in loop.outputs(loop.PLANT, p)}
         self.status_pub = self.pubs.pop(topics.ROBOT_STATUS.name)
+        self._frames = {port.topic: port.frame for port in loop.outputs(loop.PLANT, p)}
         (command,) = loop.inputs(loop.PLANT, p)
         self._command_type = command.topic.type
         self.create_subscription(messages.message_class(command.topic.type), command.topic.name,
@@ -112,22 +113,10 @@ class RobotPlantNode(OossimNode):
     # --- StepperSink ------------------------------------------------------------------
     def publish_state(self, k: int) -> None:
         ns = k * self.period_ns
-        pl, st = self.plant, self.stepper
-        pos, quat = st.pose                    # of state k, as the stepper took it
-        world = topics.FRAME_WORLD
-        # the loop's inputs first (ft_sensor and tdpa wait for them), then the records
-        out = [(self.pubs[topics.TCP_POSE.name], messages.pose_msg(pos, quat, ns, world)),
-               (self.pubs[topics.TCP_TWIST.name], messages.twist_msg(pl.tcp_twist(), ns, world)),
-               (self.pubs[topics.TCP_ACCEL.name],
-                messages.accel_msg(pl.tcp_acceleration(), ns, world)),
-               (self.pubs[topics.FT_RAW.name],
-                messages.wrench_msg(pl.flange_wrench(), ns, topics.FRAME_SENSOR)),
-               (self.pubs[topics.PLANT_RECORD.name], cdr.encode_stamped(ns, world, [
-                   # ground truth: contacts + push; joints; the command's age
-                   *(st.contact + st.push).tolist(),
-                   *pl.joint_positions().tolist(), *pl.joint_velocities().tolist(),
-                   (k - self.stepper.command_step(k)) * self.p['control_period']])),
-               (self.pubs[topics.CLOCK.name], cdr.encode_clock(ns))]
+        out = [(self.pubs[topic.name], cdr.encode_stamped(ns, self._frames[topic],
+                                                          topics.floats(fields)))
+               for topic, fields in self.stepper.state_outputs(k).items()]
+        out.append((self.pubs[topics.CLOCK.name], cdr.encode_clock(ns)))
         for pub, msg in out:
             pub.publish(msg)
         self._sent[k] = out

@@ -27,14 +27,17 @@ class _Group:
 
 
 class StepNode(OossimNode):
-    """A block of ``loop.BLOCKS``: ``wire()`` creates its ports; subclasses implement
-    ``compute`` (group 'step') and ``compute_<group>`` for any other input group."""
+    """A block of ``loop.BLOCKS`` around its pure step object ``logic``: ``step(k, inputs)``
+    for the group 'step', ``step_<group>`` for any other input group; inputs by topic
+    name, outputs {topic: fields in LAYOUTS order}. ``wire()`` creates the ports."""
 
     def __init__(self, name: str):
         super().__init__(name)
         self.block = name
+        self.logic: Any = None
         self._groups: dict[str, _Group] = {}
         self.pubs: dict[topics.Topic, Any] = {}
+        self._frames: dict[topics.Topic, str] = {}
 
     def wire(self, side: dict[topics.Topic, Callable[[bytes], None]] | None = None) -> None:
         """Publishers of the block's output ports and stamp-matched subscriptions of its
@@ -42,6 +45,7 @@ class StepNode(OossimNode):
         the raw-message handler of each input outside the step groups."""
         for port in loop.outputs(self.block, self.p):
             self.pubs[port.topic] = self.output(port.topic)
+            self._frames[port.topic] = port.frame
         for port in loop.inputs(self.block, self.p):
             if port.group:
                 self.add_input(port)
@@ -53,8 +57,11 @@ class StepNode(OossimNode):
     def add_input(self, port: loop.Port) -> None:
         """Subscribe (raw CDR) to the port's stamped topic; its float64 fields (a pose's
         attitude for ``value='attitude'``) go to the group's compute."""
-        compute = self.compute if port.group == 'step' else getattr(self, f'compute_{port.group}')
-        g = self._groups.setdefault(port.group, _Group(compute))
+        g = self._groups.get(port.group)
+        if g is None:
+            step = getattr(self.logic, 'step' if port.group == 'step' else f'step_{port.group}')
+            g = self._groups[port.group] = _Group(
+                lambda stamp, values: self.encode(stamp, step(stamp // self.period_ns, values)))
         topic, frame = port.topic, port.frame
         convert = messages.pose_quaternion if port.value == 'attitude' else None
         slot = topic.name
@@ -106,8 +113,11 @@ class StepNode(OossimNode):
         return self.create_publisher(messages.message_class(topic.type), topic.name,
                                      writer_qos(topic))
 
-    def compute(self, stamp_ns: int, values: dict[str, Any]) -> Outputs:
-        raise NotImplementedError
+    def encode(self, stamp_ns: int, out: dict[topics.Topic, Any]) -> Outputs:
+        """The step's outputs as (publisher, CDR message) pairs."""
+        return [(self.pubs[topic], cdr.encode_stamped(stamp_ns, self._frames[topic],
+                                                      topics.floats(fields)))
+                for topic, fields in out.items()]
 
     def on_shutdown(self) -> None:
         last = [g.sync.last_stamp for g in self._groups.values() if g.sync.last_stamp is not None]

@@ -63,3 +63,15 @@ LAYOUTS: dict[str, tuple[str, ...]] = {
                                           *(f'q{i}' for i in range(1, 7)),
                                           *(f'qd{i}' for i in range(1, 7)), 'command_age'),
 }
+
+
+def floats(vec) -> list[float]:
+    """A vector's values as Python floats (what the CDR encoder takes)."""
+    return vec.tolist() if hasattr(vec, 'tolist') else [float(x) for x in vec]
+
+
+def pose_fields(position, quat_wxyz) -> list[float]:
+    """PoseStamped's fields in LAYOUTS order (x y z qx qy qz qw) from a position and an
+    attitude quaternion w, x, y, z."""
+    w, x, y, z = floats(quat_wxyz)
+    return floats(position) + [x, y, z, w]

@@ -34,6 +34,7 @@ from oossim_ros.blocks.robot.plant import Plant
 from oossim_ros.blocks.robot.pushes import PushSchedule
 from oossim_ros.blocks.robot.safety import SafetyLimits
 from oossim_ros.blocks.twist_transport import com_to_sensor
+from oossim_ros.wire import topics as t
 
 TIMINGS = ('lockstep', 'realtime')
 
@@ -129,6 +130,18 @@ class PlantStepper:
     def command_step(self, k: int) -> int:
         """Step of the command the controller took for the period that ended at state k."""
         return self.command_steps.get(k, k - 1)
+
+    def state_outputs(self, k: int) -> dict:
+        """The plant's outputs of state k (the current state) by topic, fields in LAYOUTS
+        order: the loop's inputs first (ft_sensor and tdpa wait for them), then the
+        record (ground truth: contacts + push, joints, the applied command's age)."""
+        pl = self.plant
+        pos, quat = self.pose                    # of state k, as the stepper took it
+        return {t.TCP_POSE: t.pose_fields(pos, quat), t.TCP_TWIST: pl.tcp_twist(),
+                t.TCP_ACCEL: pl.tcp_acceleration(), t.FT_RAW: pl.flange_wrench(),
+                t.PLANT_RECORD: [*(self.contact + self.push).tolist(),
+                                 *pl.joint_positions().tolist(), *pl.joint_velocities().tolist(),
+                                 (k - self.command_step(k)) * self.cfg.period]}
 
     # --- driving ----------------------------------------------------------------------------
     def start(self, now: float) -> None:
