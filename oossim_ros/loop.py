@@ -111,3 +111,82 @@ def consumers(params_by_node: Mapping[str, Mapping[str, Any]] = {}) -> dict[Topi
 def peers(node: str) -> list[str]:
     """The loop's other nodes."""
     return [b.node for b in BLOCKS if b.node != node]
+
+
+class _States:
+    """The stepper's sink in the pure loop: the states published, in order, with their
+    outputs (taken when published: a pipelined plant runs ahead)."""
+
+    def __init__(self):
+        self.stepper = None
+        self.due: list[tuple[int, dict]] = []
+
+    def publish_state(self, k: int) -> None:
+        self.due.append((k, self.stepper.state_outputs(k)))
+
+    def resend(self, k: int) -> None: ...
+    def before_advance(self, k: int) -> None: ...
+    def step_done(self, k: int) -> None: ...
+    def status_changed(self, k: int) -> None: ...
+    def log(self, level: str, text: str) -> None: ...
+
+
+def run_pure(params: Mapping[str, Mapping[str, Any]], steps: int | None = None,
+             record: bool = True) -> dict[Topic, Any]:
+    """The graph's lockstep computation in one Python loop, no ROS: state k of the plant,
+    then every block's groups as their inputs stamped k are in, the command back to the
+    plant. ``params``: every node's validated parameters (``run_config.compose``);
+    ``steps`` (default: the plant's duration). Returns {topic: array (steps, fields)}
+    of every per-step output (``record``), /clock aside."""
+    import numpy as np
+
+    from oossim_ros.blocks.delay.step import DelayStep
+    from oossim_ros.blocks.ft_sensor.step import FtSensorStep
+    from oossim_ros.blocks.passivity.step import TdpaStep
+    from oossim_ros.blocks.robot.step import robot_stepper
+    from oossim_ros.blocks.satellite.step import SatelliteStep
+
+    logic = {'ft_sensor': FtSensorStep, 'satellite_dynamics': SatelliteStep,
+             'delay_channel': DelayStep, 'tdpa': TdpaStep}
+    states = _States()
+    plant_p = dict(params[PLANT])
+    if steps is not None:
+        plant_p['duration'] = steps * plant_p['control_period']
+    stepper = states.stepper = robot_stepper(plant_p, states)
+    groups = []              # (step function, {input name: attitude?}) per block group
+    for b in BLOCKS:
+        if b.node == PLANT:
+            continue
+        obj = logic[b.node](dict(params[b.node]), {})
+        by_group: dict[str, dict[str, bool]] = {}
+        for port in inputs(b.node, params[b.node]):
+            if port.group:
+                by_group.setdefault(port.group, {})[port.topic.name] = port.value == 'attitude'
+        for g, ports in by_group.items():
+            groups.append((getattr(obj, 'step' if g == 'step' else f'step_{g}'), ports))
+    out: dict[Topic, list] = {}
+    attitude = [6, 3, 4, 5]                 # PoseStamped fields -> w, x, y, z
+    stepper.start(0.0)                      # wall time stands still: no re-send, no watchdog
+    while states.due:
+        k, state = states.due.pop(0)
+        # what a node receives: the fields as float64, a fresh array (as decoded CDR)
+        bus = {tp.name: np.array(t.floats(f)) for tp, f in state.items()}
+        produced = dict(state) if record else {}
+        waiting = list(groups)
+        while waiting:
+            ready = [g for g in waiting if all(n in bus for n in g[1])]
+            if not ready:
+                raise RuntimeError(f'the loop table has a cycle at step {k}')
+            for fn, ports in ready:
+                res = fn(k, {n: bus[n][attitude] if att else bus[n] for n, att in ports.items()})
+                for tp, fields in res.items():
+                    bus[tp.name] = np.array(t.floats(fields))
+                if record:
+                    produced.update(res)
+                waiting.remove((fn, ports))
+        if record:
+            for tp, fields in produced.items():
+                out.setdefault(tp, []).append(t.floats(fields))
+        if not stepper.finished:
+            stepper.on_command(stepper.stamp(k), bus[t.TDPA_TWIST.name], 0.0)
+    return {tp: np.array(v) for tp, v in out.items()}

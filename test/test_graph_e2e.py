@@ -99,6 +99,25 @@ def test_every_node_final_diagnostics_reach_the_bag(contact_run):
     assert final == ['delay_channel', 'ft_sensor', 'robot_plant', 'satellite_dynamics', 'tdpa']
 
 
+def test_the_graph_computes_exactly_what_the_pure_loop_computes(contact_run):
+    """loop.run_pure (the blocks' steps in one Python loop, no ROS) and the node graph of
+    the same scenario and seed: every per-step topic's fields bit-identical."""
+    from oossim_ros.config.run_config import WILDCARD
+    from oossim_ros.tools.loop_ceiling import scenario_parameters
+    from oossim_ros.wire import cdr
+    params = scenario_parameters('contact', [(WILDCARD, 'seed', 3),
+                                             ('robot_plant', 'duration', STEPS / 1000)])
+    pure = loop.run_pure(params)
+    data = read_topics(contact_run.bag)
+    assert set(pure) == set(loop.PER_STEP) - {topics.CLOCK}
+    for topic, fields in pure.items():
+        assert fields.shape == (STEPS + 1, len(topics.LAYOUTS[topic.type])), topic.name
+        raws = per_step(data['/' + topic.name])
+        recorded = np.array([cdr.decode_stamped(r, fields.shape[1]).values for r in raws])
+        assert np.array_equal(recorded, fields), topic.name
+    assert np.abs(pure[topics.FT_WRENCH]).max() > 10      # the run has its contact
+
+
 def test_lockstep_runs_are_deterministic(run_sim, contact_run):
     """Same scenario and seed: identical data on every topic (raw CDR bytes)."""
     again = run_sim('--duration', str(STEPS / 1000), '--seed', '3', name='again')

@@ -64,3 +64,24 @@ def test_derived_topic_lists():
     assert set(loop.ANY_STEP) - set(loop.PER_STEP) == {t.DELAY_WRENCH}
     assert {t.DIAGNOSTICS, t.PARAMETERS, t.PARAMETER_CHANGES} <= set(loop.ALL)
     assert t.RECORDER_MATCHED not in loop.ALL      # a start-up report, not recorded
+
+
+def test_the_pure_loop_is_the_same_at_every_pipeline_depth_and_feels_the_contact():
+    from oossim_ros.tools.loop_ceiling import scenario_parameters
+    runs = [loop.run_pure(scenario_parameters('contact', [('robot_plant', 'pipeline_depth', d)]),
+                          400) for d in (0, -1)]
+    assert set(runs[0]) == set(runs[1]) == set(loop.PER_STEP) - {t.CLOCK}
+    for topic in runs[0]:
+        assert runs[0][topic].shape[0] == 401
+        assert (runs[0][topic] == runs[1][topic]).all(), topic.name
+    fx = runs[0][t.FT_WRENCH][:, 0]
+    assert fx[:100].max() < 5 < -fx.min()          # free flight, then the wall pushes back
+
+
+def test_the_pure_loop_runs_the_measurement_path():
+    from oossim_ros.tools.loop_ceiling import scenario_parameters
+    out = loop.run_pure(scenario_parameters('contact', [
+        ('delay_channel', 'measurement_path', True),
+        ('delay_channel', 'measurement_delay_ms', 5.0)]), 300)
+    delayed, direct = out[t.DELAY_WRENCH], out[t.FT_WRENCH]
+    assert (delayed[5:] == direct[:-5]).all() and delayed[5:].any()

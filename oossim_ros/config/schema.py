@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from oossim_ros import loop
+
 DOUBLE, INT, BOOL, STRING = 'double', 'int', 'bool', 'string'
 DOUBLE_ARRAY = 'double_array'
 
@@ -307,7 +309,7 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _d('stop_angular_deceleration', 1.0, 'protective stop: angular deceleration', 1e-3, 100,
            'rad/s^2'),
         _d('startup_timeout', 30.0, 'wall time to wait for the rest of the graph', 0.1, 600, 's'),
-        _s('wait_for_nodes', 'ft_sensor,satellite_dynamics,delay_channel,tdpa,recorder',
+        _s('wait_for_nodes', ','.join(loop.peers(loop.PLANT) + ['recorder']),
            'comma-separated node names to wait for before step 0 (empty: none)'),
         _v('initial_twist', [0.0] * 6, 'initial twist of the mock-up COM: linear velocity '
            '(world), angular velocity (world axes); the run starts in steady motion', -100, 100),

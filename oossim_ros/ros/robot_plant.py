@@ -8,20 +8,12 @@ graph being complete.
 
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from oossim_ros import loop
 from oossim_ros.wire import cdr, topics
 
-from oossim_ros.blocks import rotation
-from oossim_ros.blocks.robot.arm.plant import ArmPlant
-from oossim_ros.blocks.robot.carrier import CarrierPlant
-from oossim_ros.config.blocks import ArmConfig, CarrierConfig
-from oossim_ros.blocks.robot.stepper import PlantStepper, StepperConfig
-from oossim_ros.blocks.robot.pushes import PushSchedule
-from oossim_ros.blocks.robot.safety import SafetyLimits
-from oossim_ros.blocks.twist_transport import com_to_sensor
+from oossim_ros.blocks.robot.step import robot_stepper
 from oossim_ros.ros import messages
 from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
 from oossim_ros.ros.middleware.startup import SETTLE_S, StartupGate
@@ -33,27 +25,8 @@ class RobotPlantNode(OossimNode):
     def __init__(self):
         super().__init__('robot_plant')
         p = self.p
-        if p['plant'] == 'arm':
-            self.plant = ArmPlant(ArmConfig.from_node(p))
-        else:
-            self.plant = CarrierPlant(CarrierConfig.from_node(p))
-        initial = np.asarray(p['initial_twist'], float)
-        _, quat = self.plant.tcp_pose()
-        self.plant.set_velocity(com_to_sensor(initial, rotation.to_matrix(quat) @
-                                              np.asarray(p['mockup_com'])))
-        depth = p['pipeline_depth']
-        L = self.plant.latency_periods
-        if depth > L:
-            raise ValueError(f"parameter 'robot_plant.pipeline_depth' = {depth} is larger than "
-                             f"the plant's latency ({L} periods); allowed: -1 (= {L}) .. {L}")
-        total = int(round(p['duration'] / p['control_period'])) or None
-        self.stepper = PlantStepper(
-            self.plant, PushSchedule(p['push_schedule'], p['push_profile']),
-            SafetyLimits(**{k: p[k] for k in SafetyLimits.__dataclass_fields__}),
-            StepperConfig(p['control_period'], total, p['timing'], L if depth < 0 else depth,
-                          p['lockstep_timeout'], p['lockstep_max_retries'],
-                          p['watchdog_timeout'], p['realtime_max_catchup']),
-            self, initial_command=initial)
+        self.stepper = robot_stepper(p, self)
+        self.plant = self.stepper.plant
         self.counters = self.stepper.counters
         self._sent: dict[int, list] = {}       # state -> its messages, until it is answered
         self.pubs = {port.topic.name: self.create_publisher(
