@@ -39,6 +39,7 @@ def test_recorder_reports_the_writers_it_has_matched(tmp_path):
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
+    from oossim_ros import loop
     from oossim_ros.wire import topics
     from oossim_ros.ros.runtime import LOOP_QOS, qos_for
     exe = shutil.which('recorder')
