@@ -11,19 +11,11 @@ import pytest
 
 from bag_io import per_step, read_topics
 from conftest import ROOT, next_domain_id
+from oossim_ros.tools.processes import nodes_in_domain
 
 
 def node_pid(domain: int, name: str) -> int | None:
-    for proc in Path('/proc').glob('[0-9]*'):
-        try:
-            env = (proc / 'environ').read_bytes().split(b'\0')
-            cmd = (proc / 'cmdline').read_bytes().split(b'\0')
-        except OSError:
-            continue
-        if f'ROS_DOMAIN_ID={domain}'.encode() in env and \
-                any(c.endswith(f'lib/oossim_ros/{name}'.encode()) for c in cmd):
-            return int(proc.name)
-    return None
+    return next((pid for pid, n in nodes_in_domain(domain).items() if n == name), None)
 
 
 def run_and_kill(tmp_path, victim: str, *args: str, duration: float = 2.5):

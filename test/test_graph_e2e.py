@@ -284,16 +284,8 @@ def test_realtime_keeps_time_and_records_every_step(run_sim):
 
 def processes_in_domain(domain: int) -> list[int]:
     """PIDs of live processes started with this ROS_DOMAIN_ID."""
-    from pathlib import Path
-    found = []
-    for proc in Path('/proc').glob('[0-9]*'):
-        try:
-            env = (proc / 'environ').read_bytes().split(b'\0')
-        except OSError:
-            continue
-        if f'ROS_DOMAIN_ID={domain}'.encode() in env:
-            found.append(int(proc.name))
-    return found
+    from oossim_ros.tools.processes import in_domain
+    return list(in_domain(domain))
 
 
 def test_sigint_stops_everything_and_leaves_a_readable_bag(tmp_path):

@@ -29,26 +29,10 @@ from oossim_ros.wire.bag_reader import read_bag
 from oossim_ros.analysis.common import bag_name
 from oossim_ros.tools.hop_floor import CHAIN_HOPS, measure as hop_floor
 from oossim_ros.tools.loop_ceiling import ceiling_steps_per_second
+from oossim_ros.tools.processes import nodes_in_domain
 from oossim_ros.tools.summary import summarize
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _processes(domain: int) -> dict[int, str]:
-    """PID -> node (executable) name of the processes started with this ROS domain."""
-    out = {}
-    for proc in Path('/proc').glob('[0-9]*'):
-        try:
-            env = (proc / 'environ').read_bytes().split(b'\0')
-            cmd = (proc / 'cmdline').read_bytes().split(b'\0')
-        except OSError:
-            continue
-        if f'ROS_DOMAIN_ID={domain}'.encode() not in env:
-            continue
-        exe = next((c for c in cmd if b'/lib/oossim_ros/' in c), None)
-        if exe is not None:
-            out[int(proc.name)] = Path(exe.decode()).name
-    return out
 
 
 def _cpu_s(pid: int) -> float | None:
@@ -71,7 +55,7 @@ class CpuSampler(threading.Thread):
     def run(self):
         while not self.done.wait(self.period):
             cpu = {}
-            for pid, name in _processes(self.domain).items():
+            for pid, name in nodes_in_domain(self.domain).items():
                 c = _cpu_s(pid)
                 if c is not None:
                     cpu[name] = c

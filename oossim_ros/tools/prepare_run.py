@@ -11,39 +11,46 @@ import sys
 from pathlib import Path
 
 from oossim_ros.blocks.delay.delay_line import path_model
-from oossim_ros.config.schema import ParameterError
+from oossim_ros.config.schema import DOUBLE, GRAPH, INT, ParameterError, spec_of
 from oossim_ros.blocks.robot.pushes import PushSchedule
 from oossim_ros.config.run_config import WILDCARD, compose, load_scenario, parse_set, to_ros_parameters
 
 
+# run_sim's flags: (--flag, node, parameter it sets); --rate sets T = 1/rate
+FLAGS = (('duration', 'robot_plant', 'duration'), ('delay_ms', 'delay_channel', 'delay_ms'),
+         ('pc', 'tdpa', 'pc_mode'), ('integrator', 'satellite_dynamics', 'integrator'),
+         ('jitter_ms', 'delay_channel', 'jitter_ms'),
+         ('loss', 'delay_channel', 'loss_probability'),
+         ('delay_variation_ms', 'delay_channel', 'variation_ms'),
+         ('measurement_delay_ms', 'delay_channel', 'measurement_delay_ms'),
+         ('timing', WILDCARD, 'timing'), ('rate', WILDCARD, 'control_period'),
+         ('seed', WILDCARD, 'seed'))
+
+
+def graph_spec(name: str):
+    return next(s for s in GRAPH if s.name == name)
+
+
+def _implied(flag: str, value) -> list[tuple[str, str, object]]:
+    """What a flag sets besides its own parameter."""
+    if flag == 'delay_variation_ms':
+        return [('delay_channel', 'variation_kind', 'random' if value else 'none')]
+    if flag == 'measurement_delay_ms':
+        return [('delay_channel', 'measurement_path', True)]
+    return []
+
+
 def overrides_from_args(a: argparse.Namespace) -> list[tuple[str, str, object]]:
     out: list[tuple[str, str, object]] = []
-    if a.duration is not None:
-        out.append(('robot_plant', 'duration', a.duration))
-    if a.delay_ms is not None:
-        out.append(('delay_channel', 'delay_ms', a.delay_ms))
-    if a.pc is not None:
-        out.append(('tdpa', 'pc_mode', a.pc))
-    if a.integrator is not None:
-        out.append(('satellite_dynamics', 'integrator', a.integrator))
-    if a.jitter_ms is not None:
-        out.append(('delay_channel', 'jitter_ms', a.jitter_ms))
-    if a.loss is not None:
-        out.append(('delay_channel', 'loss_probability', a.loss))
-    if a.delay_variation_ms is not None:
-        out += [('delay_channel', 'variation_ms', a.delay_variation_ms),
-                ('delay_channel', 'variation_kind', 'random' if a.delay_variation_ms else 'none')]
-    if a.measurement_delay_ms is not None:
-        out += [('delay_channel', 'measurement_path', True),
-                ('delay_channel', 'measurement_delay_ms', a.measurement_delay_ms)]
-    if a.timing is not None:
-        out.append((WILDCARD, 'timing', a.timing))
-    if a.rate is not None:
-        if a.rate <= 0:
-            raise ParameterError(f'--rate {a.rate}: must be > 0 Hz')
-        out.append((WILDCARD, 'control_period', 1.0 / a.rate))
-    if a.seed is not None:
-        out.append((WILDCARD, 'seed', a.seed))
+    for flag, node, name in FLAGS:
+        value = getattr(a, flag)
+        if value is None:
+            continue
+        if flag == 'rate':
+            if value <= 0:
+                raise ParameterError(f'--rate {value}: must be > 0 Hz')
+            value = 1.0 / value
+        out += [(node, name, value)] + _implied(flag, value)
     out += [parse_set(item) for item in a.set]
     return out
 
@@ -76,17 +83,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = _Parser(prog='run_sim', add_help=False)
     ap.add_argument('--config-dir', required=True)
     ap.add_argument('--scenario', default='contact')
-    ap.add_argument('--duration', type=float)
-    ap.add_argument('--delay-ms', type=float)
-    ap.add_argument('--pc')
-    ap.add_argument('--integrator')
-    ap.add_argument('--jitter-ms', type=float)
-    ap.add_argument('--loss', type=float)
-    ap.add_argument('--delay-variation-ms', type=float)
-    ap.add_argument('--measurement-delay-ms', type=float)
-    ap.add_argument('--timing')
-    ap.add_argument('--rate', type=float)
-    ap.add_argument('--seed', type=int)
+    for flag, node, name in FLAGS:      # typed as the parameter each flag sets
+        spec = graph_spec(name) if node == WILDCARD else spec_of(node, name)
+        ap.add_argument('--' + flag.replace('_', '-'),
+                        type={DOUBLE: float, INT: int}.get(spec.type, str))
     ap.add_argument('--set', action='append', default=[])
     ap.add_argument('--bag-dir', required=True)
     ap.add_argument('--output', required=True, help='ros__parameters file to write')

@@ -184,14 +184,6 @@ class CarrierPlant(MujocoMockup, Plant):
                              '(lower the gains or raise substeps)')
 
     # --- Plant API --------------------------------------------------------------------------
-    @property
-    def time(self) -> float:
-        return self._k * self.control_period
-
-    @property
-    def step_count(self) -> int:
-        return self._k
-
     def _hinge_setpoint(self, r_sensor: np.ndarray) -> np.ndarray:
         yaw, pitch, roll = _zyx(r_sensor @ self._r0.T)
         if abs(pitch) > PITCH_LIMIT:

@@ -31,16 +31,18 @@ class Plant(ABC):
 
     joint_names: list[str]
     payload: Payload
+    control_period: float      # T, s
+    _k: int = 0                # control periods stepped (advance() counts them)
 
     @property
-    @abstractmethod
     def time(self) -> float:
         """Simulated time in s (step_count · T)."""
+        return self._k * self.control_period
 
     @property
-    @abstractmethod
     def step_count(self) -> int:
         """Control periods stepped so far."""
+        return self._k
 
     @abstractmethod
     def set_velocity(self, twist: np.ndarray) -> None:

@@ -452,14 +452,6 @@ class ArmPlant(Plant):
 
     # --- Plant API ------------------------------------------------------------------------
     @property
-    def time(self) -> float:
-        return self._k * self.control_period
-
-    @property
-    def step_count(self) -> int:
-        return self._k
-
-    @property
     def servo_gains(self) -> dict[str, np.ndarray]:
         return dict(kp=self.motors.kp.copy(), kd=self.motors.kd.copy())
 
