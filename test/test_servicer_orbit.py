@@ -7,7 +7,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from oossim_ros.blocks.servicer.capture import (CaptureScenario, DifferentialIk, PoseCamera,
+from oossim_ros.blocks.servicer.capture import (NOISY_CAMERA, NOISY_CAMERA_PARAMETERS,
+                                                CaptureScenario, DifferentialIk, PoseCamera,
                                                 PoseTracker, pose_error, run_capture)
 from oossim_ros.blocks.servicer.impedance import FingerServo, JointImpedance, modal_damping
 from oossim_ros.blocks.servicer.lwr_description import FLANGE_FRAME, TCP_FRAME, LwrDescription
@@ -73,13 +74,20 @@ def test_camera_latency_noise_and_tracker():
     assert out[:3] == [None] * 3 and out[5].translation[0] == pytest.approx(0.02)
     a = [PoseCamera(1e-3, 1e-3, seed=4).measure(poses[1]) for _ in range(2)]
     assert a[0].isApprox(a[1]) and not a[0].isApprox(poses[1])
-    # constant twist: the α-β filter converges to the pose and the twist
-    tr, dt = PoseTracker(1e-3), 1e-3
+    cam = PoseCamera(latency_steps=1, period_steps=2)
+    assert [cam.measure(p) is None for p in poses] == [True, False, True, False, True, False]
+    # constant twist: the α-β filter converges to the pose and the twist, frames at every
+    # step or every 40th
+    dt = 1e-3
     v, w = np.array([0.01, -0.02, 0.005]), np.radians([1.0, 2.0, -0.5])
-    for k in range(3000):
-        tr.update(pin.SE3(pin.exp3(w * k * dt), v * k * dt))
-    np.testing.assert_allclose(tr.velocity, v, atol=1e-6)
-    np.testing.assert_allclose(tr.angular_velocity, w, atol=1e-6)
+    for frame, alpha in ((1, 0.05), (40, 0.3)):
+        tr = PoseTracker(dt, frame * dt, alpha)
+        for k in range(4000):
+            x = pin.SE3(pin.exp3(w * k * dt), v * k * dt)
+            tr.update(x if k % frame == 0 else None)
+        np.testing.assert_allclose(tr.velocity, v, atol=1e-6)
+        np.testing.assert_allclose(tr.angular_velocity, w, atol=1e-6)
+        assert max(pose_error(tr.pose, x)) < 1e-6
 
 
 def test_differential_ik_reaches_a_pose(orbit):
@@ -184,10 +192,10 @@ def test_capture_of_a_tumbling_client(capture):
 
 
 def test_capture_with_a_noisy_late_camera():
-    """The same capture with 0.5 mm / 0.1° camera noise and 20 ms latency."""
-    r = run_capture(CaptureScenario(noise_position=5e-4, noise_angle=math.radians(0.1),
-                                    latency_steps=20, seed=1))
+    """The same capture seen by a 25 Hz camera, 60 ms late, 0.5 mm / 0.1° noise."""
+    r = run_capture(NOISY_CAMERA, NOISY_CAMERA_PARAMETERS)
     assert r.captured
     assert r.relative_rate_after < math.radians(0.1)
+    assert r.linear_drift / r.linear_momentum < MOMENTUM_TOLERANCE
     assert r.angular_drift / r.angular_momentum < MOMENTUM_TOLERANCE
     assert r.max_torque_ratio <= 1.0

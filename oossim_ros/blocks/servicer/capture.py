@@ -16,8 +16,8 @@ Pure module (numpy + Pinocchio). Per control period T:
    (encoders) is within (e_p, e_θ) of the estimated handle and the relative twist is small;
    the fingers close; when they reach the handle bar the loop activates the grasp
    constraint (``OrbitSimulator.close_grasp``).
-4. After capture: q_d := q (no spring) and damping τ = −(D_post + Jᵀ·D_x·J)·q̇, the last
-   term a damper on the relative twist J·q̇ of client and bus.
+4. After capture: q_d := q (no spring), τ = −(D(q) + Jᵀ·D_x·J)·q̇: the impedance's joint
+   damping and a damper D_x on the relative twist J·q̇ of client and bus (J in bus axes).
 
 ``run_capture``: the whole scenario (a client tumbling about a non-principal axis), the
 figures of docs/servicer.md; ``main()`` prints them:
@@ -59,22 +59,28 @@ def pose_error(a: pin.SE3, b: pin.SE3) -> tuple[float, float]:
 
 
 class PoseCamera:
-    """Measured pose: X_meas(k) = X(k − µ)·(noise), noise Gaussian (σ_p m, σ_θ rad per
-    axis); ``None`` until µ samples have passed."""
+    """Measured pose every ``period_steps`` control steps: X_meas(k) = X(k − µ)·noise, noise
+    Gaussian (σ_p m, σ_θ rad per axis, on the position and as a rotation vector);
+    ``None`` between frames and until µ steps have passed."""
 
     def __init__(self, noise_position: float = 0.0, noise_angle: float = 0.0,
-                 latency_steps: int = 0, seed: int = 0):
+                 latency_steps: int = 0, period_steps: int = 1, seed: int = 0):
         self.noise_position = float(noise_position)
         self.noise_angle = float(noise_angle)
         self.latency_steps = int(latency_steps)
+        self.period_steps = int(period_steps)
         self._rng = np.random.default_rng(seed)
         self._fifo: deque[pin.SE3] = deque()
+        self._k = 0
 
     def measure(self, true_pose: pin.SE3) -> pin.SE3 | None:
         self._fifo.append(true_pose.copy())
         if len(self._fifo) <= self.latency_steps:
             return None
         x = self._fifo.popleft()
+        self._k += 1
+        if (self._k - 1) % self.period_steps:
+            return None
         if self.noise_position == 0.0 and self.noise_angle == 0.0:
             return x
         dp = self._rng.normal(0.0, self.noise_position, 3)
@@ -84,11 +90,14 @@ class PoseCamera:
 
 class PoseTracker:
     """α-β filter on SE(3): position p, velocity ṗ, rotation R, angular rate ω (all in the
-    observer's frame). Predict p += T·ṗ, R = exp(T·ω)·R; correct with r = (z_p − p,
-    log(z_R·Rᵀ)): p += α·r_p, ṗ += β/T·r_p (same for R, ω)."""
+    observer's frame). Every control period T predict p += T·ṗ, R = exp(T·ω)·R; on a
+    frame (every T_m) correct with r = (z_p − p, log(z_R·Rᵀ)): p += α·r_p,
+    ṗ += β/T_m·r_p (the same for R, ω); β = α²/(2 − α) unless given."""
 
-    def __init__(self, dt: float, alpha: float = 0.05, beta: float | None = None):
+    def __init__(self, dt: float, frame_period: float | None = None, alpha: float = 0.05,
+                 beta: float | None = None):
         self.dt = float(dt)
+        self.frame_period = self.dt if frame_period is None else float(frame_period)
         self.alpha = float(alpha)
         self.beta = alpha * alpha / (2.0 - alpha) if beta is None else float(beta)
         self.pose: pin.SE3 | None = None
@@ -108,8 +117,9 @@ class PoseTracker:
             rr = pin.log3(z.rotation @ r.T)
             p = p + self.alpha * rp
             r = pin.exp3(self.alpha * rr) @ r
-            self.velocity = self.velocity + self.beta / t * rp
-            self.angular_velocity = self.angular_velocity + self.beta / t * rr
+            g = self.beta / self.frame_period
+            self.velocity = self.velocity + g * rp
+            self.angular_velocity = self.angular_velocity + g * rr
         self.pose = pin.SE3(r, p)
 
     def predict(self, horizon: float) -> pin.SE3:
@@ -175,7 +185,8 @@ class CaptureController:
 
     def __init__(self, orbit: OrbitModel, q_start, q_rest,
                  params: CaptureParameters = CaptureParameters(), *,
-                 impedance: JointImpedance | None = None, latency_steps: int = 0):
+                 impedance: JointImpedance | None = None, latency_steps: int = 0,
+                 frame_steps: int = 1):
         self.orbit = orbit
         self.params = params
         self.arm = ServicerArm(orbit)
@@ -183,7 +194,7 @@ class CaptureController:
                                  null_gain=params.null_gain)
         self.impedance = JointImpedance() if impedance is None else impedance
         self.fingers = FingerServo()
-        self.tracker = PoseTracker(params.dt, params.tracker_alpha)
+        self.tracker = PoseTracker(params.dt, frame_steps * params.dt, params.tracker_alpha)
         self.latency = latency_steps * params.dt
         self.q_d = np.array(q_start, float)
         self.s_d = params.finger_open
@@ -273,6 +284,7 @@ class CaptureScenario:
     noise_position: float = 0.0
     noise_angle: float = 0.0
     latency_steps: int = 0
+    frame_steps: int = 1                  # camera frame period in control steps
     seed: int = 0
 
 
@@ -285,7 +297,9 @@ class CaptureResult:
     peak_force: float                     # N, max ‖f_c‖ after capture
     peak_torque: float                    # N·m, max ‖τ_c‖ after capture
     constraint_error: float               # max ‖log6 error‖ of the lock after capture
-    relative_rate_after: float            # rad/s, ‖ω_client − ω_bus‖ at capture + after
+    relative_rate_capture: float          # rad/s, ‖ω_client − ω_bus‖ at capture
+    relative_rate_after: float            # rad/s, the same at capture + after
+    settle_time: float                    # s after capture until it stays < 0.1 °/s
     kinetic_energy: tuple[float, float]   # J, at capture and at capture + after
     linear_drift: float                   # N·s, max ‖p(t) − p(0)‖
     angular_drift: float                  # N·m·s, max ‖L_G(t) − L_G(0)‖
@@ -333,9 +347,10 @@ def run_capture(scenario: CaptureScenario = CaptureScenario(),
     q0, v0, q_start = start_state(orbit, scenario, params)
     sim = OrbitSimulator(orbit, q0, v0, dt=params.dt)
     ctl = CaptureController(orbit, q_start, scenario.q_grasp, params,
-                            latency_steps=scenario.latency_steps)
+                            latency_steps=scenario.latency_steps,
+                            frame_steps=scenario.frame_steps)
     camera = PoseCamera(scenario.noise_position, scenario.noise_angle,
-                        scenario.latency_steps, scenario.seed)
+                        scenario.latency_steps, scenario.frame_steps, scenario.seed)
     m0 = sim.momentum()
     arm = orbit.arm
     tau_lim, vel_lim = arm.torque_limit, arm.velocity_limit
@@ -344,7 +359,7 @@ def run_capture(scenario: CaptureScenario = CaptureScenario(),
     peak_f = peak_t = lock_error = 0.0
     energy = [math.nan, math.nan]
     capture_time = math.nan
-    rel_after = math.nan
+    rel_after = rel_capture = math.nan
     half = params.handle_width / 2
     model, data = orbit.model, sim.data
     t0 = time.perf_counter()
@@ -366,6 +381,8 @@ def run_capture(scenario: CaptureScenario = CaptureScenario(),
             ctl.on_grasped()
             capture_time = sim.time
             energy[0] = sim.kinetic_energy()
+            w_bus, w_client = orbit.body_angular_velocities(q, v)
+            rel_capture = float(np.linalg.norm(w_client - w_bus))
         sim.step(u)
         k += 1
         if sim.grasped:
@@ -392,41 +409,58 @@ def run_capture(scenario: CaptureScenario = CaptureScenario(),
             rel_after = float(np.linalg.norm(w_client - w_bus))
             energy[1] = sim.kinetic_energy()
             break
+    series = {key: np.array(val) for key, val in series.items()}
+    above = np.flatnonzero(series['relative_rate'] >= math.radians(0.1))
+    settle = (series['t'][above[-1]] - capture_time if above.size and sim.grasped
+              else math.nan)
     return CaptureResult(
         captured=sim.grasped, capture_time=capture_time, phase_times=dict(ctl.phase_times),
         misalignment=(np.full(6, np.nan) if sim.grasp_misalignment is None
                       else sim.grasp_misalignment),
         peak_force=peak_f, peak_torque=peak_t, constraint_error=lock_error,
-        relative_rate_after=rel_after, kinetic_energy=(energy[0], energy[1]),
+        relative_rate_capture=rel_capture, relative_rate_after=rel_after, settle_time=settle,
+        kinetic_energy=(energy[0], energy[1]),
         linear_drift=lin_drift, angular_drift=ang_drift, origin_drift=origin_drift,
         linear_momentum=float(np.linalg.norm(m0.linear)),
         angular_momentum=float(np.linalg.norm(m0.angular)),
         max_torque_ratio=tau_ratio, max_demand_ratio=demand_ratio, max_velocity_ratio=vel_ratio,
-        steps=k, wall_time=time.perf_counter() - t0,
-        series={key: np.array(val) for key, val in series.items()})
+        steps=k, wall_time=time.perf_counter() - t0, series=series)
+
+
+NOISY_CAMERA = CaptureScenario(noise_position=5e-4, noise_angle=math.radians(0.1),
+                               latency_steps=60, frame_steps=40, seed=1)
+NOISY_CAMERA_PARAMETERS = CaptureParameters(tracker_alpha=0.3)
 
 
 def main() -> None:
-    for name, scenario in (('ideal camera', CaptureScenario()),
-                           ('noisy camera, 20 ms latency',
-                            CaptureScenario(noise_position=5e-4, noise_angle=math.radians(0.1),
-                                            latency_steps=20, seed=1))):
-        r = run_capture(scenario)
+    """The figures of docs/servicer.md, for the ideal and a noisy, late camera."""
+    deg = math.degrees
+    for name, scenario, params in (
+            ('ideal camera (1 kHz, exact, no latency)', CaptureScenario(), CaptureParameters()),
+            ('camera 25 Hz, 60 ms latency, noise 0.5 mm / 0.1 deg', NOISY_CAMERA,
+             NOISY_CAMERA_PARAMETERS)):
+        r = run_capture(scenario, params)
         print(f'--- {name}')
-        print(f'captured {r.captured} at t = {r.capture_time:.3f} s; phases '
-              + ', '.join(f'{k} {v:.3f}' for k, v in r.phase_times.items()))
-        print(f'misalignment at closure: {1e3 * np.linalg.norm(r.misalignment[:3]):.3f} mm, '
-              f'{math.degrees(np.linalg.norm(r.misalignment[3:])):.3f} deg')
-        print(f'peak constraint force {r.peak_force:.3f} N, torque {r.peak_torque:.3f} N·m')
-        print(f'relative rate {r.relative_rate_after and math.degrees(r.relative_rate_after):.4f}'
-              f' deg/s at capture + {scenario.after_capture:.0f} s')
-        print(f'momentum drift: |Δp| {r.linear_drift:.3e} N·s (|p| {r.linear_momentum:.3e}, '
-              f'rel {r.linear_drift / r.linear_momentum:.2e}); |ΔL_G| {r.angular_drift:.3e} '
-              f'N·m·s (|L| {r.angular_momentum:.3e}, rel '
-              f'{r.angular_drift / r.angular_momentum:.2e})')
-        print(f'max |τ|/τ_max {r.max_torque_ratio:.3f} (demand {r.max_demand_ratio:.3f}); '
+        print(f'captured {r.captured} at t = {r.capture_time:.3f} s; phases from '
+              + ', '.join(f'{k} {v:.3f}' for k, v in r.phase_times.items()) + ' s')
+        print(f'misalignment at closure {1e3 * np.linalg.norm(r.misalignment[:3]):.2f} mm, '
+              f'{deg(np.linalg.norm(r.misalignment[3:])):.3f} deg; lock error after '
+              f'{r.constraint_error:.1e}')
+        print(f'peak constraint force {r.peak_force:.2f} N, torque {r.peak_torque:.2f} N·m')
+        print(f'relative rate {deg(r.relative_rate_capture):.3f} deg/s at capture, '
+              f'{deg(r.relative_rate_after):.1e} deg/s at capture + '
+              f'{scenario.after_capture:.0f} s, < 0.1 deg/s from capture + '
+              f'{r.settle_time:.2f} s')
+        print(f'kinetic energy {1e3 * r.kinetic_energy[0]:.3f} mJ at capture, '
+              f'{1e3 * r.kinetic_energy[1]:.3f} mJ at capture + {scenario.after_capture:.0f} s')
+        print(f'momentum drift (max over the run): |Δp| {r.linear_drift:.1e} N·s of '
+              f'{r.linear_momentum:.3f} ({r.linear_drift / r.linear_momentum:.1e}), '
+              f'|ΔL_G| {r.angular_drift:.1e} N·m·s of {r.angular_momentum:.3f} '
+              f'({r.angular_drift / r.angular_momentum:.1e}), |ΔL_O| {r.origin_drift:.1e}')
+        print(f'max |τ|/τ_max {r.max_torque_ratio:.3f} (demand {r.max_demand_ratio:.3f}), '
               f'max |q̇|/q̇_max {r.max_velocity_ratio:.3f}')
-        print(f'{r.steps} steps of {1e3 * CaptureParameters().dt:.0f} ms in {r.wall_time:.1f} s')
+        print(f'{r.steps} steps of {1e3 * CaptureParameters().dt:.0f} ms in '
+              f'{r.wall_time:.1f} s wall')
 
 
 if __name__ == '__main__':
