@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from oossim_ros.blocks.robot.arm.description import Inertial
+from oossim_ros.blocks.robot.model_parts import (Inertial, JointLimits, box_inertia, nums,
+                                                  urdf_inertial)
 
 BASE_LINK = 'lwr_link_0'
 FLANGE_FRAME = 'lwr_flange'
@@ -34,8 +35,7 @@ def cylinder(mass: float, radius: float, length: float, com) -> Inertial:
 
 
 def box(mass: float, size, com) -> Inertial:
-    sx, sy, sz = size
-    i = np.diag([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy]) * mass / 12.0
+    i = box_inertia(mass, size)
     return Inertial(mass, tuple(map(float, com)), tuple(map(tuple, i)))
 
 
@@ -107,23 +107,9 @@ class GripperSpec:
             for side, sign in (('left', 1.0), ('right', -1.0)))
 
 
-def _f(v) -> str:
-    return ' '.join(repr(float(x)) for x in np.asarray(v, float).reshape(-1))
-
-
-def urdf_inertial(inr: Inertial) -> str:
-    i = inr.matrix()
-    xx, xy, xz, yy, yz, zz = (float(i[a, b]) for a, b in
-                              ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))
-    return (f'<inertial><origin xyz="{_f(inr.com)}" rpy="0 0 0"/>'
-            f'<mass value="{float(inr.mass)!r}"/>'
-            f'<inertia ixx="{xx!r}" ixy="{xy!r}" ixz="{xz!r}" '
-            f'iyy="{yy!r}" iyz="{yz!r}" izz="{zz!r}"/></inertial>')
-
-
 def _fixed(name: str, parent: str, child: str, xyz) -> str:
     return (f'  <joint name="{name}" type="fixed"><parent link="{parent}"/>'
-            f'<child link="{child}"/><origin xyz="{_f(xyz)}" rpy="0 0 0"/></joint>')
+            f'<child link="{child}"/><origin xyz="{nums(xyz)}" rpy="0 0 0"/></joint>')
 
 
 def _moving(joints) -> list[str]:
@@ -132,14 +118,14 @@ def _moving(joints) -> list[str]:
         lines.append(f'  <link name="{j.link}">{urdf_inertial(j.inertial)}</link>')
         lines.append(
             f'  <joint name="{j.name}" type="{j.kind}"><parent link="{j.parent}"/>'
-            f'<child link="{j.link}"/><origin xyz="{_f(j.origin)}" rpy="0 0 0"/>'
-            f'<axis xyz="{_f(j.axis)}"/><limit lower="{j.lower!r}" upper="{j.upper!r}" '
+            f'<child link="{j.link}"/><origin xyz="{nums(j.origin)}" rpy="0 0 0"/>'
+            f'<axis xyz="{nums(j.axis)}"/><limit lower="{j.lower!r}" upper="{j.upper!r}" '
             f'velocity="{j.velocity!r}" effort="{j.effort!r}"/></joint>')
     return lines
 
 
 @dataclass(frozen=True)
-class LwrDescription:
+class LwrDescription(JointLimits):
     """LWR4+-class arm + parallel gripper; the one home of its numbers and limits."""
 
     joints: tuple[Joint, ...] = LWR_JOINTS
@@ -147,25 +133,11 @@ class LwrDescription:
     flange_offset: float = 0.078    # m, J6/J7 → flange along link 7's z
     gripper: GripperSpec = GripperSpec()
 
-    @property
-    def joint_names(self) -> list[str]:
-        return [j.name for j in self.joints]
 
     @property
     def finger_names(self) -> list[str]:
         return [j.name for j in self.gripper.finger_joints()]
 
-    @property
-    def lower(self) -> np.ndarray:
-        return np.array([j.lower for j in self.joints])
-
-    @property
-    def upper(self) -> np.ndarray:
-        return np.array([j.upper for j in self.joints])
-
-    @property
-    def velocity_limit(self) -> np.ndarray:
-        return np.array([j.velocity for j in self.joints])
 
     @property
     def torque_limit(self) -> np.ndarray:

@@ -29,9 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from oossim_ros.blocks.robot.arm.description import Inertial, rpy_matrix
-from oossim_ros.blocks.servicer.lwr_description import (BASE_LINK, TCP_FRAME, LwrDescription,
-                                                        urdf_inertial)
+from oossim_ros.blocks.robot.arm.description import rpy_matrix
+from oossim_ros.blocks.robot.model_parts import Inertial, urdf_inertial
+from oossim_ros.blocks.servicer.lwr_description import BASE_LINK, TCP_FRAME, LwrDescription
 
 HANDLE_FRAME = 'handle'
 SERVICER_ROOT = 'servicer_root'

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.model_parts import (Inertial, JointLimits, box_inertia,
+                                                  mjcf_inertial, num, nums, urdf_inertial)
 from oossim_ros.blocks.robot.plant import Payload
 
 GRAVITY = (0.0, 0.0, -9.81)
@@ -56,27 +58,6 @@ def matrix_rpy(m: np.ndarray) -> tuple[float, float, float]:
     return math.atan2(m[2, 1], m[2, 2]), pitch, math.atan2(m[1, 0], m[0, 0])
 
 
-def _n(x) -> str:
-    return repr(float(x))
-
-
-def _f(v) -> str:
-    return ' '.join(repr(float(x)) for x in np.asarray(v, float).reshape(-1))
-
-
-@dataclass(frozen=True)
-class Inertial:
-    """Rigid-body inertia: mass (kg), COM (m) in the link frame, inertia about the COM in
-    the link axes (kg·m²)."""
-
-    mass: float
-    com: tuple[float, float, float]
-    inertia: tuple[tuple[float, float, float], ...]
-
-    def matrix(self) -> np.ndarray:
-        return np.array(self.inertia, float).reshape(3, 3)
-
-
 @dataclass(frozen=True)
 class ArmJoint:
     """A revolute joint and the link it moves. ``origin``/``rpy``: joint frame in the
@@ -91,10 +72,6 @@ class ArmJoint:
     velocity: float         # rad/s
     inertial: Inertial
     rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-
-def _box_inertia(mass: float, sx: float, sy: float, sz: float) -> np.ndarray:
-    return np.diag([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy]) * mass / 12.0
 
 
 def _sym(diag, ixy=0.0, ixz=0.0, iyz=0.0) -> tuple:
@@ -133,11 +110,11 @@ def default_payload(mass: float = 100.0, size=(0.6, 0.6, 0.6)) -> Payload:
     """The CarrierPlant default: uniform box hanging below S (COM at its centre)."""
     size = np.asarray(size, float)
     com = np.array([0.0, 0.0, -size[2] / 2])
-    return Payload(mass, com, _box_inertia(mass, *size))
+    return Payload(mass, com, box_inertia(mass, size))
 
 
 @dataclass(frozen=True)
-class ArmDescription:
+class ArmDescription(JointLimits):
     """KR-120-class arm + FT sensor + mock-up box; every number used by both back-ends."""
 
     joints: tuple[ArmJoint, ...] = KR120_JOINTS
@@ -154,21 +131,7 @@ class ArmDescription:
         return replace(self, payload=payload, mockup_size=size)
 
     # --- derived quantities --------------------------------------------------------------
-    @property
-    def joint_names(self) -> list[str]:
-        return [j.name for j in self.joints]
 
-    @property
-    def lower(self) -> np.ndarray:
-        return np.array([j.lower for j in self.joints])
-
-    @property
-    def upper(self) -> np.ndarray:
-        return np.array([j.upper for j in self.joints])
-
-    @property
-    def velocity_limit(self) -> np.ndarray:
-        return np.array([j.velocity for j in self.joints])
 
     def sensor_in_flange(self) -> tuple[np.ndarray, np.ndarray]:
         """(position, rotation) of S in the flange frame."""
@@ -204,51 +167,37 @@ class ArmDescription:
         return out
 
     # --- URDF ----------------------------------------------------------------------------
-    @staticmethod
-    def _urdf_inertial(inr: Inertial) -> str:
-        i = inr.matrix()
-        return (f'<inertial><origin xyz="{_f(inr.com)}" rpy="0 0 0"/>'
-                f'<mass value="{float(inr.mass)!r}"/>'
-                f'<inertia ixx="{_n(i[0, 0])}" ixy="{_n(i[0, 1])}" ixz="{_n(i[0, 2])}" '
-                f'iyy="{_n(i[1, 1])}" iyz="{_n(i[1, 2])}" izz="{_n(i[2, 2])}"/></inertial>')
-
     def urdf(self) -> str:
         pay = self.payload
         lines = ['<?xml version="1.0"?>', '<robot name="oossim_kr120">',
                  '  <link name="base_link"/>']
         parent = 'base_link'
         for j in self.joints:
-            lines.append(f'  <link name="{j.link}">{self._urdf_inertial(j.inertial)}</link>')
+            lines.append(f'  <link name="{j.link}">{urdf_inertial(j.inertial)}</link>')
             lines.append(
                 f'  <joint name="{j.name}" type="revolute"><parent link="{parent}"/>'
-                f'<child link="{j.link}"/><origin xyz="{_f(j.origin)}" rpy="{_f(j.rpy)}"/>'
-                f'<axis xyz="{_f(j.axis)}"/><limit lower="{_n(j.lower)}" upper="{_n(j.upper)}" '
-                f'velocity="{_n(j.velocity)}" effort="1e5"/></joint>')
+                f'<child link="{j.link}"/><origin xyz="{nums(j.origin)}" rpy="{nums(j.rpy)}"/>'
+                f'<axis xyz="{nums(j.axis)}"/><limit lower="{num(j.lower)}" upper="{num(j.upper)}" '
+                f'velocity="{num(j.velocity)}" effort="1e5"/></joint>')
             parent = j.link
         ps, rs = self.sensor_in_flange()
         mock = Inertial(pay.mass, tuple(pay.com), tuple(map(tuple, pay.inertia)))
         lines += [
             '  <link name="flange"/>',
             f'  <joint name="link_6-flange" type="fixed"><parent link="link_6"/>'
-            f'<child link="flange"/><origin xyz="{_f(self.flange_xyz)}" '
-            f'rpy="{_f(self.flange_rpy)}"/></joint>',
-            f'  <link name="ft_adapter">{self._urdf_inertial(self.adapter)}</link>',
+            f'<child link="flange"/><origin xyz="{nums(self.flange_xyz)}" '
+            f'rpy="{nums(self.flange_rpy)}"/></joint>',
+            f'  <link name="ft_adapter">{urdf_inertial(self.adapter)}</link>',
             '  <joint name="flange-ft_adapter" type="fixed"><parent link="flange"/>'
             '<child link="ft_adapter"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>',
-            f'  <link name="ft_sensor">{self._urdf_inertial(mock)}</link>',
+            f'  <link name="ft_sensor">{urdf_inertial(mock)}</link>',
             f'  <joint name="ft_adapter-ft_sensor" type="fixed"><parent link="ft_adapter"/>'
-            f'<child link="ft_sensor"/><origin xyz="{_f(ps)}" '
-            f'rpy="{_f(matrix_rpy(rs))}"/></joint>',
+            f'<child link="ft_sensor"/><origin xyz="{nums(ps)}" '
+            f'rpy="{nums(matrix_rpy(rs))}"/></joint>',
             '</robot>']
         return '\n'.join(lines) + '\n'
 
     # --- MJCF ----------------------------------------------------------------------------
-    @staticmethod
-    def _mj_inertial(inr: Inertial) -> str:
-        i = inr.matrix()
-        return (f'<inertial pos="{_f(inr.com)}" mass="{float(inr.mass)!r}" '
-                f'fullinertia="{_f([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])}"/>')
-
     def mjcf(self, *, timestep: float = 0.0005, armature=None, wall_x: float = 10.0,
              wall_on: bool = True, solimp: float = 1e-3) -> str:
         """MJCF of the same model. ``armature`` (6,) kg·m² of the motor rotors at the joint;
@@ -260,29 +209,29 @@ class ArmDescription:
         depth = 2
         for j, a in zip(self.joints, arm):
             quat = rotation.from_matrix(rpy_matrix(j.rpy))
-            body.append(f'{ind * depth}<body name="{j.link}" pos="{_f(j.origin)}" '
-                        f'quat="{_f(quat)}">')
-            body.append(f'{ind * (depth + 1)}{self._mj_inertial(j.inertial)}')
+            body.append(f'{ind * depth}<body name="{j.link}" pos="{nums(j.origin)}" '
+                        f'quat="{nums(quat)}">')
+            body.append(f'{ind * (depth + 1)}{mjcf_inertial(j.inertial)}')
             body.append(f'{ind * (depth + 1)}<joint name="{j.name}" type="hinge" '
-                        f'axis="{_f(j.axis)}" armature="{float(a)!r}"/>')
+                        f'axis="{nums(j.axis)}" armature="{float(a)!r}"/>')
             depth += 1
         rf = rpy_matrix(self.flange_rpy)
         ps, rs = self.sensor_in_flange()
         pay = self.payload
         i = np.asarray(pay.inertia, float)
         sx, sy, sz = self.mockup_size
-        imp = f'{_n(solimp)} {_n(solimp)} 0.001 0.5 2'
+        imp = f'{num(solimp)} {num(solimp)} 0.001 0.5 2'
         d = ind * depth
         body += [
-            f'{d}<site name="flange" pos="{_f(self.flange_xyz)}" quat="{_f(rotation.from_matrix(rf))}"/>',
-            f'{d}<body name="ft_adapter" pos="{_f(self.flange_xyz)}" '
-            f'quat="{_f(rotation.from_matrix(rf))}">',
-            f'{d}{ind}{self._mj_inertial(self.adapter)}',
-            f'{d}{ind}<body name="mockup" pos="{_f(ps)}" quat="{_f(rotation.from_matrix(rs))}">',
-            f'{d}{ind * 2}<inertial pos="{_f(pay.com)}" mass="{float(pay.mass)!r}" '
-            f'fullinertia="{_f([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])}"/>',
-            f'{d}{ind * 2}<geom name="mockup_box" type="box" size="{_f([sx / 2, sy / 2, sz / 2])}" '
-            f'pos="0 0 {_n(-sz / 2)}" contype="1" solimp="{imp}"/>',
+            f'{d}<site name="flange" pos="{nums(self.flange_xyz)}" quat="{nums(rotation.from_matrix(rf))}"/>',
+            f'{d}<body name="ft_adapter" pos="{nums(self.flange_xyz)}" '
+            f'quat="{nums(rotation.from_matrix(rf))}">',
+            f'{d}{ind}{mjcf_inertial(self.adapter)}',
+            f'{d}{ind}<body name="mockup" pos="{nums(ps)}" quat="{nums(rotation.from_matrix(rs))}">',
+            f'{d}{ind * 2}<inertial pos="{nums(pay.com)}" mass="{float(pay.mass)!r}" '
+            f'fullinertia="{nums([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])}"/>',
+            f'{d}{ind * 2}<geom name="mockup_box" type="box" size="{nums([sx / 2, sy / 2, sz / 2])}" '
+            f'pos="0 0 {num(-sz / 2)}" contype="1" solimp="{imp}"/>',
             f'{d}{ind * 2}<site name="ft_sensor"/>',
             f'{d}{ind}</body>',
             f'{d}</body>']
@@ -292,7 +241,7 @@ class ArmDescription:
             '<mujoco model="oossim_kr120">',
             '  <compiler angle="radian"/>',
             f'  <option timestep="{float(timestep)!r}" integrator="Euler" '
-            f'gravity="{_f(GRAVITY)}"/>',
+            f'gravity="{nums(GRAVITY)}"/>',
             '  <default><geom contype="0" conaffinity="0" condim="1"/></default>',
             '  <worldbody>',
             f'    <geom name="wall" type="plane" size="0 0 1" pos="{float(wall_x)!r} 0 0" '
