@@ -5,7 +5,7 @@
 #                      [--delay-variation-ms MS] [--jitter-ms MS] [--loss P]
 #                      [--measurement-delay-ms MS] [--timing lockstep|realtime] [--rate HZ]
 #                      [--seed N] [--set node.param=value ...] [--composed]
-#                      [--restart-on-failure] [--out DIR]
+#                      [--restart-on-failure] [--namespace NS] [--out DIR]
 # Starts the six nodes as separate processes on a private ROS_DOMAIN_ID (the executables
 # `ros2 run oossim_ros NODE` runs, <prefix>/lib/oossim_ros/NODE, started directly; with
 # --composed all six in one process), waits for the simulated duration, stops them by
@@ -17,12 +17,16 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 set -euo pipefail
 
 usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
-scenario=contact out="" prep_args=() composed=0 restart=0
+scenario=contact out="" prep_args=() composed=0 restart=0 ns_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
     --composed) composed=1; shift ;;
+    --namespace)
+      [ $# -ge 2 ] || { echo "run_sim: error: $1 needs a value" >&2; exit 2; }
+      prep_args+=("$1" "$2"); ns="${2#/}"; ns="${ns%/}"
+      [ -z "$ns" ] || ns_args=(-r "__ns:=/$ns"); shift 2 ;;
     --restart-on-failure) restart=1; shift ;;
     --duration|--delay-ms|--pc|--integrator|--delay-variation-ms|--jitter-ms|--loss|\
     --measurement-delay-ms|--timing|--rate|--seed|--set)
@@ -70,7 +74,8 @@ done
 [ -n "$prefix" ] || { echo "run_sim: error: oossim_ros not found on AMENT_PREFIX_PATH" >&2; exit 1; }
 start_node() {  # start_node NAME: one node, its own process, log in $work/logs
   local name="$1"
-  "$prefix/lib/oossim_ros/$name" --ros-args --params-file "$params" >>"$work/logs/$name.log" 2>&1 &
+  "$prefix/lib/oossim_ros/$name" --ros-args "${ns_args[@]}" --params-file "$params" \
+    >>"$work/logs/$name.log" 2>&1 &
   pid_of[$name]=$!
 }
 

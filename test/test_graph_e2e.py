@@ -118,6 +118,26 @@ def test_the_graph_computes_exactly_what_the_pure_loop_computes(contact_run):
     assert np.abs(pure[topics.FT_WRENCH]).max() > 10      # the run has its contact
 
 
+def test_the_graph_runs_under_a_namespace_with_the_same_data(run_sim, contact_run):
+    """--namespace servicer: every topic but /clock under /servicer/, each step's data as
+    without it (the first 300 steps of the same seed), the summary and the analysis read
+    the namespaced bag."""
+    from oossim_ros.analysis.common import node_parameters
+    from oossim_ros.wire.bag_reader import read_bag
+    r = run_sim('--duration', '0.3', '--seed', '3', '--namespace', '/servicer', name='ns')
+    assert r.returncode == 0, r.stderr
+    assert 'steps: 300 ' in r.stdout and 'peak contact force: 0.00' not in r.stdout
+    ns, plain = read_topics(r.bag), read_topics(contact_run.bag)
+    assert all(n == '/clock' or n.startswith('/servicer/') for n in ns)
+    for name in PER_STEP:
+        spaced = name if name == '/clock' else '/servicer' + name
+        assert per_step(ns[spaced]) == per_step(plain[name])[:301], name
+    params, _ = node_parameters(read_bag(r.bag))
+    assert params['robot_plant']['duration'] == 0.3
+    bad = run_sim('--namespace', '9lives', name='bad_ns')
+    assert bad.returncode == 2 and "namespace '9lives'" in bad.stderr
+
+
 def test_lockstep_runs_are_deterministic(run_sim, contact_run):
     """Same scenario and seed: identical data on every topic (raw CDR bytes)."""
     again = run_sim('--duration', str(STEPS / 1000), '--seed', '3', name='again')

@@ -161,7 +161,7 @@ def node_parameters(bag: Any) -> tuple[dict[str, dict[str, Any]], list[str]]:
             doc = yaml.safe_load(text) or {}
             for node, body in doc.items():
                 if isinstance(body, dict):
-                    stored[node.strip('/')] = dict(body.get('ros__parameters') or {})
+                    stored[node.rsplit('/', 1)[-1]] = dict(body.get('ros__parameters') or {})
         except yaml.YAMLError as exc:
             notes.append(f'run_parameters unreadable ({exc.__class__.__name__})')
     if not stored:

@@ -1,7 +1,7 @@
 """Compose a run's parameters: scenario file + command-line overrides, validated. Pure.
 
 Scenario files are standard ``ros__parameters`` YAML; the key ``/**`` applies to every
-node that has the parameter. Graph-wide parameters (``parameters.GRAPH``: the sample
+node that has the parameter. Graph-wide parameters (``schema.GRAPH``: the sample
 time, the seed, the timing) are set there only, once for the whole graph. The composed
 file lists every node's full effective set, so each node starts with exactly what the
 bag records.
@@ -9,6 +9,7 @@ bag records.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -97,9 +98,26 @@ def compose(scenario: dict[str, dict[str, Any]],
     return result
 
 
-def to_ros_parameters(params: dict[str, dict[str, Any]]) -> str:
-    """The composed parameters as a ros__parameters YAML document."""
+NAMESPACE = re.compile(r'[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*')
+
+
+def check_namespace(namespace: str) -> str:
+    """A graph namespace without slashes at the ends ('' : none); ParameterError if not
+    a valid ROS namespace."""
+    ns = namespace.strip('/')
+    if ns and not NAMESPACE.fullmatch(ns):
+        raise ParameterError(f"namespace '{namespace}' is not a valid ROS namespace; allowed: "
+                             "names of letters, digits and _ (not starting with a digit), "
+                             "separated by /")
+    return ns
+
+
+def to_ros_parameters(params: dict[str, dict[str, Any]], namespace: str = '') -> str:
+    """The composed parameters as a ros__parameters YAML document (node keys under
+    ``namespace`` if given: a file's node key matches only the node's full name)."""
+    key = (lambda n: f'/{namespace}/{n}') if namespace else (lambda n: n)
     doc = {node: {'ros__parameters': values} for node, values in params.items()}
+    doc = {(key(n) if n != WILDCARD else n): v for n, v in doc.items()}
     return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
 
 

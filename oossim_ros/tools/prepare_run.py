@@ -13,7 +13,8 @@ from pathlib import Path
 from oossim_ros.blocks.delay.delay_line import path_model
 from oossim_ros.config.schema import DOUBLE, GRAPH, INT, ParameterError, spec_of
 from oossim_ros.blocks.robot.pushes import PushSchedule
-from oossim_ros.config.run_config import WILDCARD, compose, load_scenario, parse_set, to_ros_parameters
+from oossim_ros.config.run_config import (WILDCARD, check_namespace, compose, load_scenario,
+                                          parse_set, to_ros_parameters)
 
 
 # run_sim's flags: (--flag, node, parameter it sets); --rate sets T = 1/rate
@@ -88,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.add_argument('--' + flag.replace('_', '-'),
                         type={DOUBLE: float, INT: int}.get(spec.type, str))
     ap.add_argument('--set', action='append', default=[])
+    ap.add_argument('--namespace', default='')
     ap.add_argument('--bag-dir', required=True)
     ap.add_argument('--output', required=True, help='ros__parameters file to write')
     a = ap.parse_args(argv)
@@ -99,12 +101,13 @@ def main(argv: list[str] | None = None) -> int:
         overrides = overrides_from_args(a)
         overrides += [('recorder', 'bag_dir', a.bag_dir), ('recorder', 'scenario', a.scenario),
                       ('recorder', 'run_parameters_file', a.output)]
+        namespace = check_namespace(a.namespace)
         params = compose(load_scenario(scenario_file), overrides)
         check_consistency(params)
     except ParameterError as exc:
         print(f'run_sim: error: {exc}', file=sys.stderr)
         return 2
-    Path(a.output).write_text(to_ros_parameters(params))
+    Path(a.output).write_text(to_ros_parameters(params, namespace))
     return 0
 
 

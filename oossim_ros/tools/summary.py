@@ -9,14 +9,14 @@ import numpy as np
 
 from oossim_ros.wire import topics
 from oossim_ros.wire.bag_reader import read_bag
-from oossim_ros.analysis.common import bag_name
-
-CLOCK, WRENCH, SATELLITE, DIAGNOSTICS = (bag_name(t) for t in (
-    topics.CLOCK, topics.FT_WRENCH, topics.SAT_RECORD, topics.DIAGNOSTICS))
+from oossim_ros.analysis.common import resolve
 
 
 def summarize(bag: Path) -> dict:
     data = read_bag(bag)
+    # the bag's names (a graph run under a namespace has them under it)
+    CLOCK, WRENCH, SATELLITE, DIAGNOSTICS = (resolve(data, t) for t in (
+        topics.CLOCK, topics.FT_WRENCH, topics.SAT_RECORD, topics.DIAGNOSTICS))
     steps = data.count(CLOCK) if data.has(CLOCK) else 0
     peak_force = 0.0
     if data.has(WRENCH):   # NaN forces are left out
