@@ -29,6 +29,18 @@ def test_scenarios_compose(scenario):
         to_ros_parameters(params)).items()} == params
 
 
+def test_a_namespaced_parameters_file_keys_every_node_by_its_full_name():
+    from oossim_ros.config.run_config import check_namespace
+    params = compose(load_scenario(CONFIG / 'contact.yaml'), [])
+    doc = yaml.safe_load(to_ros_parameters(params, check_namespace('/servicer/')))
+    assert set(doc) == {f'/servicer/{n}' for n in NODE_PARAMETERS}
+    assert doc['/servicer/tdpa']['ros__parameters'] == params['tdpa']
+    assert check_namespace('a/b_2') == 'a/b_2' and check_namespace('') == ''
+    for bad in ('9lives', 'a//b', 'a-b', 'a b'):
+        with pytest.raises(ParameterError, match='not a valid ROS namespace'):
+            check_namespace(bad)
+
+
 @pytest.mark.parametrize('item, message', [
     ('tdpa.pc_mode=fancy', "'tdpa.pc_mode' = 'fancy' is not allowed; allowed: one of off | standard | optimal"),
     ('robot_plant.mockup_mass=-1', "'robot_plant.mockup_mass' = -1.0 is out of range"),
