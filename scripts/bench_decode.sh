@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Benchmark bag decoding: synthesise a graph bag (BagWriter, real CDR) and time
-# oossim_ros.analysis.bag_data against plain mcap_ros2 on it.
+# oossim_ros.wire.bag_reader against plain mcap_ros2 on it.
 #   scripts/bench_decode.sh [--minutes 10] [--rate 1000] [--keep DIR]
 #                           [--mcap-ros2-limit N] [--flush-steps K] [--seed N]
 #                           [--bag EXISTING_BAG_DIR]   (time that bag instead)

@@ -1,9 +1,9 @@
 """robot_plant: the facility's robot carrying the mock-up; owns simulated time.
 
 The stepping (lockstep sequential or pipelined, realtime on the wall clock, re-sends,
-watchdog, protective stop) is ``plant_stepper.PlantStepper``; this node wires the
-command topic, the clock ticks and the state topics to it and gates the start on the
-graph being complete.
+watchdog, protective stop) is ``blocks.robot.stepper.PlantStepper``, built by
+``blocks.robot.step.robot_stepper``; this node wires the command topic, the clock ticks
+and the state topics to it and gates the start on the graph being complete.
 """
 
 import time

@@ -49,13 +49,12 @@ GOAL_S = 30.0
 T0_NS = 1_750_000_000_000_000_000   # wall-clock epoch of the synthetic log times
 _NS = 1_000_000_000
 
-# frame_id per topic, as the nodes publish them (nodes/*.py): the raw FT wrench in the sensor
-# frame, the satellite's record in its body frame, everything else in world.
-FRAMES = {topics.FT_RAW.name: topics.FRAME_SENSOR,
-          topics.SAT_RECORD.name: topics.FRAME_SATELLITE,
-          topics.CLOCK.name: None}
+# frame_id per topic, as the nodes publish them (the output ports of loop.BLOCKS); /clock
+# has no header
+FRAMES = {p.topic.name: p.frame for b in loop.BLOCKS for p in b.outputs}
+FRAMES[topics.CLOCK.name] = None
 # the nodes that publish diagnostics once per second of message time (step nodes + plant)
-DIAG_NODES = ('robot_plant', 'ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa')
+DIAG_NODES = tuple(b.node for b in loop.BLOCKS)
 PARAM_NODES = ('recorder',) + DIAG_NODES
 
 _SEC, _NSEC = 1_234_567_890, 987_654_321   # stamp sentinels

@@ -28,7 +28,7 @@ summary CRC) and the closing magic.
 Crash safety: every ``flush_interval_s`` (checked in :meth:`BagWriter.write`) the open chunk is
 finished and written with its message indexes, the file flushed and ``os.fsync``-ed.  A
 SIGKILLed process thus leaves a footer-less file whose flushed chunks a streaming reader
-(``mcap.reader.NonSeekingReader``, :mod:`oossim_ros.analysis.bag_data`) still decodes (a full
+(``mcap.reader.NonSeekingReader``, :mod:`oossim_ros.wire.bag_reader`) still decodes (a full
 rewrite, e.g. ``mcap recover``, is untested here).  Writes only trigger the check, so an idle
 recorder should call :meth:`BagWriter.flush` from a timer.
 
