@@ -11,6 +11,11 @@ import pytest
 
 from oossim_ros.blocks.servicer.impedance import FingerServo
 from oossim_ros.blocks.servicer.lwr_description import LwrDescription
+from oossim_ros.blocks.servicer.capture import (CaptureParameters, CaptureScenario,
+                                                start_state)
+from oossim_ros.blocks.servicer.mujoco_capture import (MUJOCO_PARAMETERS, base_pose_difference,
+                                                       run_mujoco_capture,
+                                                       run_pinocchio_capture, slip)
 from oossim_ros.blocks.servicer.mujoco_world import MujocoWorld, momentum_by_bodies
 from oossim_ros.blocks.servicer.orbit import OrbitModel, OrbitSimulator, placement
 
@@ -55,7 +60,8 @@ def test_model_built_from_the_description(orbit, world):
     np.testing.assert_array_equal(m.actuator_ctrlrange[world.actuators[7:], 1],
                                   [arm.gripper.force] * 2)
     assert np.all(m.dof_armature == 0) and np.all(m.dof_damping == 0)
-    assert m.ngeom == 0 and not m.jnt_limited.any()
+    assert m.ngeom == 3 and m.neq == 1 and not m.eq_active0.any() and not m.jnt_limited.any()
+    assert MujocoWorld(orbit, grasp=None).model.ngeom == 0
     limited = MujocoWorld(orbit).model
     assert limited.jnt_limited.sum() == 9
     ids = [limited.joint(n).id for n in arm.joint_names]
@@ -154,3 +160,61 @@ def test_same_torques_same_base_poses(orbit, world):
     for mm, deg in errors:
         assert mm < SAME_POSE_MM and deg < SAME_POSE_DEG
     assert arm_err < 1e-9
+
+
+# --- the grasp and the capture in MuJoCo ----------------------------------------------------
+WELD_CONSERVATION = 1e-5           # relative drift of p, L_G, 2 s welded tumbling
+CAPTURE_RATE = math.radians(0.1)   # rad/s, relative rate at capture + 5 s
+CAPTURE_CONSERVATION = 1e-6        # relative drift of p, L_G through the capture (weld)
+SLIP_MM, SLIP_DEG = 0.01, 0.1      # max weld slip over 5 s after capture
+BEFORE_CAPTURE_MM = 1e-6           # bus pose MuJoCo vs Pinocchio until the grasp
+
+
+def test_weld_closes_at_the_current_pose_and_conserves_momentum(orbit):
+    """The weld activated with the handle at the gripper (arm at rest, client tumbling at
+    2 °/s): zero residual at closure, p and L_G conserved through the jolt (internal)."""
+    world = MujocoWorld(orbit, joint_limits=False)
+    q0, v0, _ = start_state(orbit, CaptureScenario(), CaptureParameters())
+    q0[orbit.arm_q] = CaptureScenario().q_grasp
+    world.set_state(q0, v0)
+    world.close_weld()
+    assert world.welded and np.abs(world.weld_residual()).max() < 1e-12
+    p0, r0 = world.handle_in_tcp()
+    m0 = world.momentum()
+    for _ in range(2000):
+        world.step(np.zeros(9))
+    m = world.momentum()
+    assert rel(m.linear, m0.linear) < WELD_CONSERVATION
+    assert rel(m.angular, m0.angular) < WELD_CONSERVATION
+    p, r = world.handle_in_tcp()
+    assert np.linalg.norm(p - p0) < 1e-5                 # m
+    world.open_weld()
+    assert not world.welded
+
+
+@pytest.fixture(scope='module')
+def captures():
+    """The ideal-camera capture (CaptureScenario(), ~21 k steps, ~15 s each) in Pinocchio
+    and in MuJoCo with the weld grasp, both with MUJOCO_PARAMETERS."""
+    return run_pinocchio_capture(), run_mujoco_capture(grasp='weld')
+
+
+def test_mujoco_capture_with_the_weld(captures):
+    (ref, ref_sim), (res, sim) = captures
+    s = slip(sim, 5.0)
+    d = base_pose_difference(sim, ref_sim)
+    before = d[d[:, 0] <= res.capture_time]
+    print(f'\nMuJoCo weld capture at {res.capture_time:.3f} s (Pinocchio {ref.capture_time:.3f}); '
+          f'rel. rate +5 s {math.degrees(res.relative_rate_after):.1e} °/s; drift p '
+          f'{res.linear_drift / res.linear_momentum:.1e}, L_G '
+          f'{res.angular_drift / res.angular_momentum:.1e}; slip {s.max_mm:.4f} mm '
+          f'{s.max_deg:.4f}°; bus pose diff before capture {before[:, 1].max():.1e} mm, '
+          f'whole run {d[:, 1].max():.2e} mm {d[:, 2].max():.2e}°')
+    assert res.captured and ref.captured
+    assert res.capture_time == pytest.approx(ref.capture_time, abs=2e-3)
+    assert res.relative_rate_after < CAPTURE_RATE
+    assert res.linear_drift / res.linear_momentum < CAPTURE_CONSERVATION
+    assert res.angular_drift / res.angular_momentum < CAPTURE_CONSERVATION
+    assert s.max_mm < SLIP_MM and s.max_deg < SLIP_DEG
+    assert before[:, 1].max() < BEFORE_CAPTURE_MM
+    assert MUJOCO_PARAMETERS.relative_damping == (200.0, 20.0)

@@ -22,6 +22,8 @@ Pinocchio's free-flyer: q quaternion x y z w, v = (Rᵀ·v, ω) both in body axe
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 
@@ -32,6 +34,29 @@ from oossim_ros.blocks.servicer.orbit import (CLIENT_ROOT, HANDLE_FRAME, SERVICE
 
 BUS_BODY = 'bus'
 CLIENT_BODY = 'client'
+GRIPPER_BODY = 'gripper_base'
+BAR_GEOM = 'handle_bar'
+PAD_GEOMS = ('pad_left', 'pad_right')
+GRASP_WELD = 'grasp'
+
+
+@dataclass(frozen=True)
+class GraspGeometry:
+    """The only collision geometry: a finger pad box on each finger (inner face at the
+    finger's half-opening s, centred on the TCP height) and the handle bar, a box centred on
+    the ``handle`` frame, long along its x, ``width`` across its y (the fingers' closing
+    axis) and z. Contact only pad–bar (contype 2 / conaffinity 2), pyramidal friction cone,
+    ``condim`` 6 (tangential, torsional, rolling). ``weld_solref``: the grasp weld's
+    (time constant s, damping ratio)."""
+
+    width: float = 0.03               # m, across the bar (CaptureParameters.handle_width)
+    bar_half_length: float = 0.04     # m, along the handle x
+    pad_half: tuple[float, float, float] = (0.012, 0.004, 0.02)   # m, x, thickness, z
+    friction: tuple[float, float, float] = (1.0, 0.02, 0.002)     # slide, torsion, roll
+    condim: int = 6
+    contact_solref: tuple[float, float] = (0.004, 1.0)
+    contact_solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)
+    weld_solref: tuple[float, float] = (0.004, 1.0)
 
 
 def _f(v) -> str:
@@ -52,10 +77,12 @@ def _quat(r) -> str:
 
 
 def mjcf(orbit: OrbitModel, *, timestep: float = 1e-3, integrator: str = 'RK4',
-         joint_limits: bool = True) -> str:
+         joint_limits: bool = True, grasp: GraspGeometry | None = GraspGeometry()) -> str:
     """MJCF of the servicer (bus + arm + gripper) and the client of ``orbit``.
     ``joint_limits``: the description's joint ranges as MuJoCo limit constraints (the
-    Pinocchio reference has none: off to compare them)."""
+    Pinocchio reference has none: off to compare them). ``grasp``: the pad / bar geoms
+    (contact on) and the inactive weld ``grasp`` (gripper_base–client); ``None``: no geoms,
+    contact disabled, no equality."""
     arm = orbit.arm
     g = arm.gripper
     lim = 'true' if joint_limits else 'false'
@@ -76,15 +103,20 @@ def mjcf(orbit: OrbitModel, *, timestep: float = 1e-3, integrator: str = 'RK4',
         depth += 1
     d = ind * depth
     lines += [f'{d}<site name="{FLANGE_FRAME}" pos="0 0 {arm.flange_offset!r}"/>',
-              f'{d}<body name="gripper_base" pos="0 0 {arm.flange_offset!r}">',
+              f'{d}<body name="{GRIPPER_BODY}" pos="0 0 {arm.flange_offset!r}">',
               f'{d}{ind}{_inertial(g.body)}',
               f'{d}{ind}<site name="{TCP_FRAME}" pos="0 0 {g.tcp_z!r}"/>']
     for fj in g.finger_joints():
         lines += [f'{d}{ind}<body name="{fj.link}" pos="{_f(fj.origin)}">',
                   f'{d}{ind * 2}{_inertial(fj.inertial)}',
                   f'{d}{ind * 2}<joint name="{fj.name}" type="slide" axis="{_f(fj.axis)}" '
-                  f'limited="{lim}" range="{fj.lower!r} {fj.upper!r}"/>',
-                  f'{d}{ind}</body>']
+                  f'limited="{lim}" range="{fj.lower!r} {fj.upper!r}"/>']
+        if grasp is not None:          # inner face at the finger frame origin (y = ±s)
+            sign = float(np.sign(fj.axis[1]))
+            pos = (0.0, sign * grasp.pad_half[1], g.tcp_z - fj.origin[2])
+            lines.append(f'{d}{ind * 2}<geom name="pad_{fj.link.split("_")[-1]}" '
+                         f'class="pad" type="box" size="{_f(grasp.pad_half)}" pos="{_f(pos)}"/>')
+        lines.append(f'{d}{ind}</body>')
     lines.append(f'{d}</body>')
     for k in range(depth, 2, -1):
         lines.append(f'{ind * k}</body>')
@@ -92,20 +124,38 @@ def mjcf(orbit: OrbitModel, *, timestep: float = 1e-3, integrator: str = 'RK4',
               f'{ind * 3}<freejoint name="{CLIENT_ROOT}"/>',
               f'{ind * 3}{_inertial(mass=orbit.client_mass, inertia=orbit.client_inertia)}',
               f'{ind * 3}<site name="{HANDLE_FRAME}" pos="{_f(handle.translation)}" '
-              f'quat="{_quat(handle.rotation)}"/>',
-              f'{ind * 2}</body>']
+              f'quat="{_quat(handle.rotation)}"/>']
+    if grasp is not None:
+        half = (grasp.bar_half_length, grasp.width / 2, grasp.width / 2)
+        lines.append(f'{ind * 3}<geom name="{BAR_GEOM}" class="bar" type="box" '
+                     f'size="{_f(half)}" pos="{_f(handle.translation)}" '
+                     f'quat="{_quat(handle.rotation)}"/>')
+    lines.append(f'{ind * 2}</body>')
     motors = [f'{ind * 2}<motor name="{j.name}" joint="{j.name}" gear="1" ctrllimited="true" '
               f'ctrlrange="{-j.effort!r} {j.effort!r}"/>'
               for j in (*arm.joints, *g.finger_joints())]
+    contact = 'disable' if grasp is None else 'enable'
+    classes, equality = [], []
+    if grasp is not None:
+        gc = grasp
+        common = (f'condim="{gc.condim}" friction="{_f(gc.friction)}" '
+                  f'solref="{_f(gc.contact_solref)}" solimp="{_f(gc.contact_solimp)}"')
+        classes = [f'<default class="pad"><geom contype="2" conaffinity="0" {common}/></default>',
+                   f'<default class="bar"><geom contype="0" conaffinity="2" {common}/></default>']
+        equality = ['  <equality>',
+                    f'    <weld name="{GRASP_WELD}" body1="{GRIPPER_BODY}" body2="{CLIENT_BODY}" '
+                    f'active="false" solref="{_f(gc.weld_solref)}" torquescale="1"/>',
+                    '  </equality>']
     return '\n'.join([
         '<mujoco model="oossim_servicer_client">',
         '  <compiler angle="radian" autolimits="false"/>',
-        f'  <option timestep="{float(timestep)!r}" integrator="{integrator}" gravity="0 0 0">',
-        '    <flag contact="disable" energy="enable"/>',
+        f'  <option timestep="{float(timestep)!r}" integrator="{integrator}" gravity="0 0 0" '
+        'cone="pyramidal">',
+        f'    <flag contact="{contact}" energy="enable"/>',
         '  </option>',
         '  <default><geom contype="0" conaffinity="0"/>'
-        '<joint armature="0" damping="0" frictionloss="0"/></default>',
-        '  <worldbody>', *lines, '  </worldbody>',
+        '<joint armature="0" damping="0" frictionloss="0"/>', *classes, '</default>',
+        '  <worldbody>', *lines, '  </worldbody>', *equality,
         '  <actuator>', *motors, '  </actuator>',
         '</mujoco>']) + '\n'
 
@@ -142,10 +192,12 @@ class MujocoWorld:
     """The compiled model, its data and the index map to and from ``orbit``'s q / v."""
 
     def __init__(self, orbit: OrbitModel | None = None, *, timestep: float = 1e-3,
-                 integrator: str = 'RK4', joint_limits: bool = True):
+                 integrator: str = 'RK4', joint_limits: bool = True,
+                 grasp: GraspGeometry | None = GraspGeometry()):
         self.orbit = OrbitModel() if orbit is None else orbit
+        self.grasp = grasp
         self.xml = mjcf(self.orbit, timestep=timestep, integrator=integrator,
-                        joint_limits=joint_limits)
+                        joint_limits=joint_limits, grasp=grasp)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -166,6 +218,11 @@ class MujocoWorld:
         self.handle_site = m.site(HANDLE_FRAME).id
         self.bus_body = m.body(BUS_BODY).id
         self.client_body = m.body(CLIENT_BODY).id
+        self.gripper_body = m.body(GRIPPER_BODY).id
+        if grasp is not None:
+            self.weld = m.equality(GRASP_WELD).id
+            self.bar_geom = m.geom(BAR_GEOM).id
+            self.pad_geoms = np.array([m.geom(n).id for n in PAD_GEOMS])
         self._free = ((self.bus_qpos, self.bus_qvel, self.orbit.bus_q, self.orbit.bus_v),
                       (self.client_qpos, self.client_qvel, self.orbit.client_q,
                        self.orbit.client_v))
@@ -233,3 +290,63 @@ class MujocoWorld:
         """(position, rotation matrix) of a body frame in the world."""
         self.refresh()
         return self.data.xpos[body].copy(), self.data.xmat[body].reshape(3, 3).copy()
+
+    # --- grasp ------------------------------------------------------------------------------
+    def site_pose(self, site: int) -> tuple[np.ndarray, np.ndarray]:
+        self.refresh()
+        return self.data.site_xpos[site].copy(), self.data.site_xmat[site].reshape(3, 3).copy()
+
+    def handle_in_tcp(self) -> tuple[np.ndarray, np.ndarray]:
+        """(position, rotation) of the handle frame in the gripper_tcp frame: the slip of the
+        grasp is its drift from the value at closure."""
+        pt, rt = self.site_pose(self.tcp_site)
+        ph, rh = self.site_pose(self.handle_site)
+        return rt.T @ (ph - pt), rt.T @ rh
+
+    @property
+    def welded(self) -> bool:
+        return self.grasp is not None and bool(self.data.eq_active[self.weld])
+
+    def close_weld(self) -> None:
+        """Activate the weld ``grasp`` at the current relative pose of the gripper body and
+        the client: eq_data = (anchor: the handle point in the client frame; relpos: that
+        point in the gripper_base frame; relquat: the client's orientation in the
+        gripper_base frame), so that the residual is zero (``weld_residual``)."""
+        self.refresh()
+        d = self.data
+        r1, p1 = d.xmat[self.gripper_body].reshape(3, 3), d.xpos[self.gripper_body]
+        r2, p2 = d.xmat[self.client_body].reshape(3, 3), d.xpos[self.client_body]
+        data = self.model.eq_data[self.weld]
+        anchor = self.orbit.handle_in_client.translation
+        data[0:3] = anchor
+        data[3:6] = r1.T @ (p2 + r2 @ anchor - p1)
+        data[6:10] = rotation.from_matrix(r1.T @ r2)
+        d.eq_active[self.weld] = 1
+
+    def open_weld(self) -> None:
+        self.data.eq_active[self.weld] = 0
+
+    def weld_residual(self) -> np.ndarray:
+        """The weld's constraint violation rows (efc_pos) at the current state, after
+        mj_forward: 6 zeros right after ``close_weld``."""
+        mujoco.mj_forward(self.model, self.data)
+        d = self.data
+        rows = np.flatnonzero((d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+                              & (d.efc_id[:d.nefc] == self.weld))
+        return d.efc_pos[rows].copy()
+
+    def grasp_wrench(self) -> np.ndarray:
+        """[f, τ] that the gripper (pads and / or weld) applies to the client, in the
+        gripper_tcp frame, τ about the TCP point: the constraint generalized force on the
+        client's free joint (nothing else touches the client), after a step or mj_forward."""
+        d = self.data
+        q = d.qfrc_constraint[self.client_qvel]
+        f_w = q[:3]                                    # world axes, at the client COM
+        r_c = d.xmat[self.client_body].reshape(3, 3)
+        pt, rt = d.site_xpos[self.tcp_site], d.site_xmat[self.tcp_site].reshape(3, 3)
+        tau_w = r_c @ q[3:] + np.cross(d.xipos[self.client_body] - pt, f_w)
+        return np.concatenate([rt.T @ f_w, rt.T @ tau_w])
+
+    def pad_contacts(self) -> int:
+        """Number of active pad–bar contacts."""
+        return int(self.data.ncon)
