@@ -339,13 +339,15 @@ def start_state(orbit: OrbitModel, scenario: CaptureScenario, params: CapturePar
 
 def run_capture(scenario: CaptureScenario = CaptureScenario(),
                 params: CaptureParameters = CaptureParameters(),
-                orbit: OrbitModel | None = None, record_every: int = 10) -> CaptureResult:
+                orbit: OrbitModel | None = None, record_every: int = 10,
+                simulator=OrbitSimulator) -> CaptureResult:
     """Simulate the capture; the loop, not the controller, decides physically whether the
     closing fingers catch the bar (true pose within 10 mm / 5° when they reach it).
-    Momentum and the series are sampled every ``record_every`` steps."""
+    Momentum and the series are sampled every ``record_every`` steps. ``simulator``:
+    ``OrbitSimulator`` or a factory of another world of its interface (same call)."""
     orbit = OrbitModel() if orbit is None else orbit
     q0, v0, q_start = start_state(orbit, scenario, params)
-    sim = OrbitSimulator(orbit, q0, v0, dt=params.dt)
+    sim = simulator(orbit, q0, v0, dt=params.dt)
     ctl = CaptureController(orbit, q_start, scenario.q_grasp, params,
                             latency_steps=scenario.latency_steps,
                             frame_steps=scenario.frame_steps)

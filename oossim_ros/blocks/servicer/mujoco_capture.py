@@ -1,8 +1,8 @@
 """The capture of ``capture.py`` closed around the MuJoCo world, with the grasp in MuJoCo.
 
-Pure module (numpy + Pinocchio + mujoco). ``capture.run_capture`` is run unchanged — the same
-camera, tracker, approach, DLS-IK, closure test and stabilisation, the same figures — with
-its simulator replaced by ``MujocoSimulator``: the ``OrbitSimulator`` interface (``q``,
+Pure module (numpy + Pinocchio + mujoco). ``capture.run_capture`` (the same camera,
+tracker, approach, DLS-IK, closure test, stabilisation and figures) runs with
+``simulator=`` a factory of ``MujocoSimulator``: ``OrbitSimulator``'s interface (``q``,
 ``v`` as Pinocchio state, ``time``, ``step(u)``, ``close_grasp()``, ``grasped``,
 ``constraint_wrench``, ``constraint_error``, ``grasp_misalignment``, ``momentum()``,
 ``kinetic_energy()``, ``data`` a Pinocchio data for the loop's forward kinematics) on a
@@ -27,14 +27,11 @@ figures: docs/servicer.md#mujoco-capture
 from __future__ import annotations
 
 import math
-from contextlib import contextmanager
 from dataclasses import dataclass
-from unittest import mock
 
 import numpy as np
 import pinocchio as pin
 
-from oossim_ros.blocks.servicer import capture
 from oossim_ros.blocks.servicer.capture import (CaptureParameters, CaptureResult,
                                                 CaptureScenario, run_capture)
 from oossim_ros.blocks.servicer.mujoco_world import GraspGeometry, MujocoWorld
@@ -131,19 +128,15 @@ class RecordingSimulator(OrbitSimulator):
             self.bus_poses.append((self.time, self.q[self.orbit.bus_q].copy()))
 
 
-@contextmanager
-def _simulator(factory):
-    """``run_capture`` with its ``OrbitSimulator`` replaced by ``factory`` (same call);
-    yields the list of the simulators it built."""
+def _built(factory):
+    """``factory`` and the list of the simulators it builds."""
     built = []
 
     def make(*args, **kwargs):
         sim = factory(*args, **kwargs)
         built.append(sim)
         return sim
-
-    with mock.patch.object(capture, 'OrbitSimulator', make):
-        yield built
+    return make, built
 
 
 def run_mujoco_capture(scenario: CaptureScenario = CaptureScenario(),
@@ -158,8 +151,8 @@ def run_mujoco_capture(scenario: CaptureScenario = CaptureScenario(),
         return MujocoSimulator(orb, q0, v0, dt=dt, grasp=grasp, grip_force=grip_force,
                                geometry=geometry, record_every=record_every)
 
-    with _simulator(factory) as built:
-        result = run_capture(scenario, params, orbit, record_every)
+    make, built = _built(factory)
+    result = run_capture(scenario, params, orbit, record_every, simulator=make)
     return result, built[0]
 
 
@@ -168,9 +161,8 @@ def run_pinocchio_capture(scenario: CaptureScenario = CaptureScenario(),
                           orbit: OrbitModel | None = None, record_every: int = 10
                           ) -> tuple[CaptureResult, RecordingSimulator]:
     """``capture.run_capture`` as it is (Pinocchio), recording the bus pose."""
-    with _simulator(lambda *a, **k: RecordingSimulator(*a, record_every=record_every,
-                                                       **k)) as built:
-        result = run_capture(scenario, params, orbit, record_every)
+    make, built = _built(lambda *a, **k: RecordingSimulator(*a, record_every=record_every, **k))
+    result = run_capture(scenario, params, orbit, record_every, simulator=make)
     return result, built[0]
 
 
