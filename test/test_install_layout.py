@@ -6,8 +6,11 @@ from pathlib import Path
 
 import pytest
 
+from oossim_ros import loop
+
 ROOT = Path(__file__).resolve().parents[1]
-NODES = ['ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa', 'robot_plant', 'recorder']
+# every block of the loop table and the recorder: setup.py, venv.sh and run_sim.sh list them
+NODES = [b.node for b in loop.BLOCKS] + ['recorder']
 
 
 def ros2_run_lookup(package: str, executable: str) -> Path:
@@ -40,3 +43,13 @@ def test_colcon_layout_files():
     setup = (ROOT / 'setup.py').read_text()
     for node in NODES:
         assert f"'{node}'" in setup
+
+
+def test_the_scripts_start_and_install_every_node_of_the_loop_table():
+    venv = next(line for line in (ROOT / 'scripts/venv.sh').read_text().splitlines()
+                if line.strip().startswith('for exe in'))
+    start = next(line for line in (ROOT / 'scripts/run_sim.sh').read_text().splitlines()
+                 if 'nodes_first=(' in line and 'main_node=robot_plant' in line)
+    for node in NODES:
+        assert f' {node} ' in venv + ' ', node
+        assert node in start, node
