@@ -346,7 +346,3 @@ class MujocoWorld:
         pt, rt = d.site_xpos[self.tcp_site], d.site_xmat[self.tcp_site].reshape(3, 3)
         tau_w = r_c @ q[3:] + np.cross(d.xipos[self.client_body] - pt, f_w)
         return np.concatenate([rt.T @ f_w, rt.T @ tau_w])
-
-    def pad_contacts(self) -> int:
-        """Number of active pad–bar contacts."""
-        return int(self.data.ncon)
