@@ -3,7 +3,8 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = 'oossim_ros'
-NODES = ['ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa', 'robot_plant', 'recorder']
+NODES = ['ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa', 'robot_plant', 'recorder',
+         'servicer_arm']
 
 setup(
     name=PACKAGE,

@@ -35,6 +35,13 @@ class Port:
         return params.get(name) == value if eq else bool(params.get(name))
 
 
+SERVICER = 'servicer'
+
+
+def _s(topic: Topic) -> Topic:
+    return t.within(SERVICER, topic)
+
+
 @dataclass(frozen=True)
 class Block:
     node: str
@@ -46,7 +53,9 @@ class Block:
 BLOCKS: tuple[Block, ...] = (
     Block('ft_sensor',
           inputs=(Port(t.TCP_POSE, value='attitude'), Port(t.TCP_TWIST), Port(t.TCP_ACCEL),
-                  Port(t.FT_RAW, FRAME_SENSOR)),
+                  Port(t.FT_RAW, FRAME_SENSOR),
+                  # the servicer's: the carried arm's joints (its weight comes out)
+                  Port(t.ARM_STATE, when='arm_payload')),
           outputs=(Port(t.FT_WRENCH),)),
     Block('satellite_dynamics',
           inputs=(Port(t.FT_WRENCH, unless='measurement_path'),
@@ -66,12 +75,27 @@ BLOCKS: tuple[Block, ...] = (
                   Port(t.TCP_POSE, value='attitude'), Port(t.TCP_TWIST)),
           outputs=(Port(t.TDPA_TWIST), Port(t.TDPA_RECORD))),
     Block('robot_plant',
-          inputs=(Port(t.TDPA_TWIST),),
+          # the hall (graph-wide 'servicer'): the command is the three of a step, in order
+          inputs=(Port(t.TDPA_TWIST), Port(_s(t.TDPA_TWIST), when='servicer'),
+                  Port(_s(t.ARM_COMMAND), when='servicer')),
           outputs=(Port(t.FT_RAW, FRAME_SENSOR), Port(t.TCP_POSE), Port(t.TCP_TWIST),
-                   Port(t.TCP_ACCEL), Port(t.PLANT_RECORD), Port(t.ROBOT_STATUS, per_step=False),
-                   Port(t.CLOCK))),
+                   Port(t.TCP_ACCEL), Port(t.PLANT_RECORD),
+                   Port(_s(t.ARM_STATE), when='servicer'),
+                   Port(_s(t.FT_RAW), FRAME_SENSOR, when='servicer'),
+                   Port(_s(t.TCP_POSE), when='servicer'), Port(_s(t.TCP_TWIST), when='servicer'),
+                   Port(_s(t.TCP_ACCEL), when='servicer'),
+                   Port(_s(t.PLANT_RECORD), when='servicer'),
+                   Port(t.ROBOT_STATUS, per_step=False), Port(t.CLOCK))),
 )
-BY_NODE = {b.node: b for b in BLOCKS}
+# The capture's servicer side (graph-wide parameter 'servicer'): the chain's blocks again,
+# under the namespace SERVICER (their topics resolve there), and the arm's command node.
+CHAIN = ('ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa')
+SERVICER_BLOCKS: tuple[Block, ...] = (
+    Block('servicer_arm',
+          inputs=(Port(t.SAT_POSE), Port(_s(t.SAT_POSE)), Port(_s(t.ARM_STATE))),
+          outputs=(Port(_s(t.ARM_COMMAND)),)),
+)
+BY_NODE = {b.node: b for b in BLOCKS + SERVICER_BLOCKS}
 PLANT = 'robot_plant'        # owns the simulated time; the others step on its messages
 # Published by every node besides its ports (not per step).
 NODE_TOPICS = (t.DIAGNOSTICS, t.PARAMETERS, t.PARAMETER_CHANGES)
@@ -91,20 +115,59 @@ def _unique(seq):
 
 # Every topic the graph publishes (the recorder's default list) and those published once
 # per step (lockstep) in every configuration (delay/wrench only with the measurement path).
-ALL: list[Topic] = _unique([p.topic for b in BLOCKS for p in b.outputs] + list(NODE_TOPICS))
+ALL: list[Topic] = _unique([p.topic for b in BLOCKS for p in b.outputs
+                            if p.when != 'servicer'] + list(NODE_TOPICS))
 PER_STEP: list[Topic] = _unique(p.topic for b in BLOCKS for p in b.outputs
                                 if p.per_step and not p.when)
 ANY_STEP: list[Topic] = _unique(p.topic for b in BLOCKS for p in b.outputs if p.per_step)
 
 
-def consumers(params_by_node: Mapping[str, Mapping[str, Any]] = {}) -> dict[Topic, int]:
-    """Loop subscribers per topic (recorder aside) with the nodes' parameters (default:
-    the blocks' defaults, where every ``when`` is off)."""
+def graph(servicer: bool = False) -> list[tuple[str, Block, str]]:
+    """The graph's nodes: (key, block, namespace); the key is the node's parameter section
+    (``servicer/ft_sensor``: the servicer's, run_config.compose)."""
+    out = [(b.node, b, '') for b in BLOCKS]
+    if servicer:
+        out += [(f'{SERVICER}/{n}', BY_NODE[n], SERVICER) for n in CHAIN]
+        out += [(b.node, b, '') for b in SERVICER_BLOCKS]
+    return out
+
+
+def resolved(topic: Topic, namespace: str) -> Topic:
+    """A node's topic as the root namespace sees it (``/clock`` stays)."""
+    return t.within(namespace, topic) if namespace and not topic.name.startswith('/') else topic
+
+
+def recorded(servicer: bool = False) -> list[Topic]:
+    """What the recorder records by default: every topic of the graph."""
+    if not servicer:
+        return list(ALL)
+    out = [resolved(p.topic, ns) for _, b, ns in graph(True) for p in b.outputs]
+    out += [resolved(x, ns) for ns in ('', SERVICER) for x in NODE_TOPICS]
+    return _unique(out)
+
+
+def recorded_per_step(servicer: bool = False) -> list[Topic]:
+    """The recorded topics published once per step (the recorder drops repeats of them)."""
+    return _unique(resolved(p.topic, ns) for _, b, ns in graph(servicer) for p in b.outputs
+                   if p.per_step and (servicer or p.when != 'servicer'))
+
+
+# what the capture's nodes are started with besides the blocks' defaults
+SERVICER_SETTINGS = {PLANT: {'servicer': True}, f'{SERVICER}/ft_sensor': {'arm_payload': True}}
+
+
+def consumers(params_by_node: Mapping[str, Mapping[str, Any]] = {},
+              servicer: bool = False) -> dict[Topic, int]:
+    """Loop subscribers per topic (recorder aside) with the nodes' parameters by key
+    (default: the blocks' defaults, where every ``when`` is off)."""
     out: dict[Topic, int] = {}
-    for b in BLOCKS:
-        for p in inputs(b.node, params_by_node.get(b.node, {})):
+    for key, b, ns in graph(servicer):
+        p_node = dict(SERVICER_SETTINGS.get(key, {}) if servicer else {})
+        p_node.update(params_by_node.get(key, {}))
+        for p in inputs(b.node, p_node):
             if p.group:
-                out[p.topic] = out.get(p.topic, 0) + 1
+                topic = resolved(p.topic, ns)
+                out[topic] = out.get(topic, 0) + 1
     return out
 
 
@@ -131,13 +194,19 @@ class _States:
     def log(self, level: str, text: str) -> None: ...
 
 
+def plant_command(params: Mapping[str, Any]) -> list[Topic]:
+    """The plant's command inputs in order (their values concatenated are the command)."""
+    return [p.topic for p in inputs(PLANT, params) if p.group]
+
+
 def run_pure(params: Mapping[str, Mapping[str, Any]], steps: int | None = None,
              record: bool = True) -> dict[Topic, Any]:
     """The graph's lockstep computation in one Python loop, no ROS: state k of the plant,
     then every block's groups as their inputs stamped k are in, the command back to the
-    plant. ``params``: every node's validated parameters (``run_config.compose``);
-    ``steps`` (default: the plant's duration). Returns {topic: array (steps, fields)}
-    of every per-step output (``record``), /clock aside."""
+    plant. ``params``: every node's validated parameters by section
+    (``run_config.compose``); ``steps`` (default: the plant's duration). Returns
+    {topic: array (steps, fields)} of every per-step output (``record``; the servicer's
+    under its namespace), /clock aside."""
     import numpy as np
 
     from oossim_ros.blocks.delay.step import DelayStep
@@ -148,22 +217,27 @@ def run_pure(params: Mapping[str, Mapping[str, Any]], steps: int | None = None,
 
     logic = {'ft_sensor': FtSensorStep, 'satellite_dynamics': SatelliteStep,
              'delay_channel': DelayStep, 'tdpa': TdpaStep}
+    if params[PLANT]['servicer']:
+        from oossim_ros.blocks.servicer.arm_step import ServicerArmStep
+        logic['servicer_arm'] = ServicerArmStep
     states = _States()
     plant_p = dict(params[PLANT])
     if steps is not None:
         plant_p['duration'] = steps * plant_p['control_period']
     stepper = states.stepper = robot_stepper(plant_p, states)
-    groups = []              # (step function, {input name: attitude?}) per block group
-    for b in BLOCKS:
+    groups = []              # (step function, {full input name: (name, attitude?)}, ns)
+    for key, b, ns in graph(plant_p['servicer']):
         if b.node == PLANT:
             continue
-        obj = logic[b.node](dict(params[b.node]), {})
-        by_group: dict[str, dict[str, bool]] = {}
-        for port in inputs(b.node, params[b.node]):
+        obj = logic[b.node](dict(params[key]), {})
+        by_group: dict[str, dict[str, tuple[str, bool]]] = {}
+        for port in inputs(b.node, params[key]):
             if port.group:
-                by_group.setdefault(port.group, {})[port.topic.name] = port.value == 'attitude'
+                by_group.setdefault(port.group, {})[resolved(port.topic, ns).name] = (
+                    port.topic.name, port.value == 'attitude')
         for g, ports in by_group.items():
-            groups.append((getattr(obj, 'step' if g == 'step' else f'step_{g}'), ports))
+            groups.append((getattr(obj, 'step' if g == 'step' else f'step_{g}'), ports, ns))
+    command = [x.name for x in plant_command(plant_p)]
     out: dict[Topic, list] = {}
     attitude = [6, 3, 4, 5]                 # PoseStamped fields -> w, x, y, z
     stepper.start(0.0)                      # wall time stands still: no re-send, no watchdog
@@ -172,21 +246,24 @@ def run_pure(params: Mapping[str, Mapping[str, Any]], steps: int | None = None,
         # what a node receives: the fields as float64, a fresh array (as decoded CDR)
         bus = {tp.name: np.array(t.floats(f)) for tp, f in state.items()}
         produced = dict(state) if record else {}
-        waiting = list(groups)
+        waiting = list(range(len(groups)))
         while waiting:
-            ready = [g for g in waiting if all(n in bus for n in g[1])]
+            ready = [i for i in waiting if all(n in bus for n in groups[i][1])]
             if not ready:
                 raise RuntimeError(f'the loop table has a cycle at step {k}')
-            for fn, ports in ready:
-                res = fn(k, {n: bus[n][attitude] if att else bus[n] for n, att in ports.items()})
+            for i in ready:
+                fn, ports, ns = groups[i]
+                res = fn(k, {name: bus[full][attitude] if att else bus[full]
+                             for full, (name, att) in ports.items()})
+                res = {resolved(tp, ns): fields for tp, fields in res.items()}
                 for tp, fields in res.items():
                     bus[tp.name] = np.array(t.floats(fields))
                 if record:
                     produced.update(res)
-                waiting.remove((fn, ports))
+                waiting.remove(i)
         if record:
             for tp, fields in produced.items():
                 out.setdefault(tp, []).append(t.floats(fields))
         if not stepper.finished:
-            stepper.on_command(stepper.stamp(k), bus[t.TDPA_TWIST.name], 0.0)
+            stepper.on_command(stepper.stamp(k), np.concatenate([bus[n] for n in command]), 0.0)
     return {tp: np.array(v) for tp, v in out.items()}

@@ -37,7 +37,8 @@ _oossim_venv_setup() {
         --no-build-isolation . >&2) || return 1
     rm -rf "$OOSSIM_ROOT/build" "$OOSSIM_ROOT"/*.egg-info
     mkdir -p "$venv/lib/oossim_ros" || return 1
-    for exe in ft_sensor satellite_dynamics delay_channel tdpa robot_plant recorder composed analyze; do
+    for exe in ft_sensor satellite_dynamics delay_channel tdpa robot_plant recorder servicer_arm \
+        composed analyze; do
       [ -x "$venv/bin/$exe" ] || { echo "[venv] $exe was not installed" >&2; return 1; }
       ln -sf "$venv/bin/$exe" "$venv/lib/oossim_ros/$exe" || return 1
     done

@@ -17,6 +17,7 @@ import yaml
 
 from oossim_ros.config.schema import (GRAPH, GRAPH_NAMES, NODE_PARAMETERS, ParameterError, spec_of,
                          validate_node)
+from oossim_ros.loop import CHAIN, SERVICER, SERVICER_SETTINGS
 
 WILDCARD = '/**'
 
@@ -44,21 +45,30 @@ def parse_value(text: str) -> Any:
         return text
 
 
+SERVICER_CHAIN = {f'{SERVICER}/{n}': n for n in CHAIN}    # section -> block of the servicer
+
+
+def block_of(section: str) -> str:
+    """The block of a parameter section: ``servicer/tdpa`` -> ``tdpa``."""
+    return SERVICER_CHAIN.get(section, section)
+
+
 def parse_set(item: str) -> tuple[str, str, Any]:
-    """'node.param=value' -> (node, param, value); unknown node or parameter raises."""
+    """'node.param=value' -> (node, param, value); unknown node or parameter raises.
+    ``node`` may be a servicer-side section (``servicer/tdpa``)."""
     key, sep, text = item.partition('=')
     node, dot, name = key.partition('.')
     if not sep or not dot or not node or not name:
         raise ParameterError(f"--set expects node.param=value, got '{item}'")
-    if name in GRAPH_NAMES and node in NODE_PARAMETERS:
+    if name in GRAPH_NAMES and block_of(node) in NODE_PARAMETERS:
         raise ParameterError(f"--set {item}: '{name}' is graph-wide, the same on every node: "
                              "set it for the whole graph (--rate, --seed, --timing, or the "
                              "scenario's '/**' section), not on one node")
-    if node not in NODE_PARAMETERS:
+    if block_of(node) not in NODE_PARAMETERS:
         raise ParameterError(f"--set {item}: unknown node '{node}'; "
                              f"nodes: {', '.join(NODE_PARAMETERS)}")
     try:
-        spec = spec_of(node, name)
+        spec = spec_of(block_of(node), name)
     except KeyError:
         raise ParameterError(f"--set {item}: unknown parameter '{node}.{name}'") from None
     value = parse_value(text)
@@ -74,7 +84,7 @@ def compose(scenario: dict[str, dict[str, Any]],
     """Effective, validated parameters of every node: defaults < '/**' < node < overrides
     (node '/**': the graph-wide ones). A graph-wide value set on one node is refused."""
     for node in scenario:
-        if node != WILDCARD and node not in NODE_PARAMETERS:
+        if node != WILDCARD and block_of(node) not in NODE_PARAMETERS:
             raise ParameterError(f"scenario names unknown node '{node}'")
     shared = dict(scenario.get(WILDCARD, {}))
     for name in shared:
@@ -87,14 +97,27 @@ def compose(scenario: dict[str, dict[str, Any]],
                 f"from the graph ('/**': {shared.get(name, 'default')!r}); set it in '/**' only")
     shared.update({p: v for n, p, v in overrides if n == WILDCARD})
     graph = {s.name: s.validate(shared.get(s.name, s.default)) for s in GRAPH}
+    sections = list(NODE_PARAMETERS)
+    if graph['servicer']:           # the capture: the servicer's chain too
+        sections += list(SERVICER_CHAIN)
+    else:
+        for node in list(scenario) + [n for n, _, _ in overrides]:
+            if node in SERVICER_CHAIN:
+                raise ParameterError(f"'{node}' is set, but the graph has no servicer side "
+                                     "(the graph-wide 'servicer' is false)")
     result = {}
-    for node, specs in NODE_PARAMETERS.items():
-        names = {s.name for s in specs}
+    for node in sections:
+        block = block_of(node)
+        names = {s.name for s in NODE_PARAMETERS[block]}
         values = {k: v for k, v in shared.items() if k in names}
+        if graph['servicer']:
+            values.update(SERVICER_SETTINGS.get(node, {}))
         values.update(scenario.get(node, {}))
-        values.update({p: v for n, p, v in overrides if n == node})
+        # a flag or --set of a block sets both chains' node; servicer/<block> only its own
+        values.update({p: v for n, p, v in overrides if n in (block, node) and n == block})
+        values.update({p: v for n, p, v in overrides if n == node and n != block})
         values.update(graph)
-        result[node] = validate_node(node, values)
+        result[node] = validate_node(block, values)
     return result
 
 
@@ -115,7 +138,8 @@ def check_namespace(namespace: str) -> str:
 def to_ros_parameters(params: dict[str, dict[str, Any]], namespace: str = '') -> str:
     """The composed parameters as a ros__parameters YAML document (node keys under
     ``namespace`` if given: a file's node key matches only the node's full name)."""
-    key = (lambda n: f'/{namespace}/{n}') if namespace else (lambda n: n)
+    key = (lambda n: f'/{namespace}/{n}') if namespace else \
+        (lambda n: f'/{n}' if n in SERVICER_CHAIN else n)
     doc = {node: {'ros__parameters': values} for node, values in params.items()}
     doc = {(key(n) if n != WILDCARD else n): v for n, v in doc.items()}
     return yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)

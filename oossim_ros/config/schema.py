@@ -153,7 +153,9 @@ TIMING = _s('timing', 'lockstep', 'lockstep: the plant steps when the command of
             ['lockstep', 'realtime'])
 # Graph-wide: one value for the whole graph (the scenario's '/**' section, --rate, --seed,
 # --timing), declared by every node; a node whose value differs from another's is refused.
-GRAPH = [CONTROL_PERIOD, SEED, TIMING]
+SERVICER = _b('servicer', False, "the capture's graph: the servicer side (its chain under the "
+              "namespace servicer/, servicer_arm) runs too, the plant is the hall")
+GRAPH = [CONTROL_PERIOD, SEED, TIMING, SERVICER]
 GRAPH_NAMES = frozenset(s.name for s in GRAPH)
 INPUT_DEPTH = _i('input_depth', 0, 'history depth of the loop inputs; 0: by the timing, 100 in '
                  'lockstep (every step kept) and 1 in realtime (only the newest: no backlog, '
@@ -201,6 +203,19 @@ PLANT_INITIAL_POSITION = _v('initial_position', [1.35, 0.0, 1.5], 'initial FT se
                             '(world)', -100, 100, 'm')
 PLANT_INITIAL_ORIENTATION = _v('initial_orientation', [1.0, 0.0, 0.0, 0.0],
                                'initial sensor attitude quaternion w, x, y, z', -1, 1)
+# plant 'hall': the servicer's KR-120 (its own base frame, hall.SERVICER_BASE) and the LWR
+HALL_SERVICER = (
+    _v('servicer_initial_position', [1.35, 0.0, 1.5], "hall: the servicer's initial FT sensor "
+       'origin (its base frame)', -100, 100, 'm'),
+    _v('servicer_initial_orientation', [1.0, 0.0, 0.0, 0.0], "hall: the servicer's initial "
+       'sensor attitude quaternion w, x, y, z (its base frame)', -1, 1),
+    _v('servicer_initial_twist', [0.0] * 6, "hall: the servicer bus COM's initial twist (its "
+       'base frame)', -100, 100),
+    _v('servicer_bus_com', [0.0, 0.0, 0.6], "hall: the rendered servicer bus's centre of mass "
+       'in its sensor frame (the lever of its commands)', -5, 5, 'm'),
+    _v('arm_initial_joints', [0.0, 0.7, 0.0, 1.7, 0.0, 1.0, 0.0, 0.04, 0.04], "hall: the LWR's "
+       'initial joints A1..A7 (rad) and finger half-openings (m)', -10, 10),
+)
 CONTACT_ENABLED = _b('contact_enabled', True, 'place the contact object (a wall facing -x)')
 CONTACT_POSITION = _d('contact_position', 1.665, 'x of the contact object face (world)', -100,
                       100, 'm')
@@ -222,6 +237,9 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            'kg*m^2'),
         _b('compensate_inertia', True,
            "remove the payload's inertial load (from the sensor frame's measured motion)"),
+        _b('arm_payload', False, "the servicer's sensor (scenario capture): also remove the "
+           "carried LWR's gravity wrench F_g(q) at its measured joints (arm/state); its "
+           'inertial reaction stays: the admittance renders the bus alone'),
         NOISE_FORCE_STD, NOISE_TORQUE_STD, BIAS, FILTER_CUTOFF, RANGE_FORCE, RANGE_TORQUE,
         RESOLUTION_FORCE, RESOLUTION_TORQUE, OUTPUT_DECIMATION,
         _i('tare_samples', 100, 'samples averaged by the ~/tare service', 1, 100000),
@@ -280,8 +298,10 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
     ],
     'robot_plant': [
         *GRAPH, DIAG_PERIOD, INPUT_DEPTH,
-        _s('plant', 'arm', 'the robot: carrier (6-DoF position-servoed mechanism) or arm '
-           '(KR-120-class 6-axis arm with DC-motor joint servos)', ['carrier', 'arm']),
+        _s('plant', 'arm', 'the robot: carrier (6-DoF position-servoed mechanism), arm '
+           '(KR-120-class 6-axis arm with DC-motor joint servos) or hall (two such arms in one '
+           "world, the servicer's carrying the LWR: scenario capture)",
+           ['carrier', 'arm', 'hall']),
         PLANT_BACKEND, ARM_LATENCY, ARM_SERVO_BANDWIDTH, CARRIER_LATENCY,
         _i('pipeline_depth', -1, 'lockstep: steps the plant may run ahead of the commands, at '
            'most the latency periods L of the plant (-1: L; 0: sequential); the data are '
@@ -321,6 +341,32 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
              'tx, ty, tz) in world axes; duration 0: none', -1e5, 1e5),
         _s('push_profile', 'constant', 'shape of every push', ['constant', 'half_sine']),
         SERVO_KP_LIN, SERVO_KD_LIN, SERVO_KP_ROT, SERVO_KD_ROT,
+        *HALL_SERVICER,
+    ],
+    'servicer_arm': [
+        *GRAPH, DIAG_PERIOD, INPUT_DEPTH,
+        MOCKUP_COM, MOCKUP_SIZE,
+        _v('bus_com', [0.0, 0.0, 0.6], "the servicer bus's centre of mass in the servicer's "
+           "sensor frame (robot_plant's servicer_bus_com)", -5, 5, 'm'),
+        _v('rest_joints', [0.0, 0.7, 0.0, 1.7, 0.0, 1.0, 0.0], "the IK's null-space rest "
+           'posture (the nominal grasp)', -10, 10, 'rad'),
+        _v('joint_stiffness', [1000.0, 1000.0, 600.0, 600.0, 200.0, 100.0, 50.0],
+           'joint impedance stiffness K, A1..A7', 0.0, 1e5, 'N*m/rad'),
+        _d('joint_damping_ratio', 0.7, 'joint impedance damping ratio of every mode of '
+           '(M(q), K)', 0.0, 10.0),
+        _d('approach_speed', 0.05, 'approach velocity limit of the gripper to the pre-grasp '
+           'point', 1e-4, 1.0, 'm/s'),
+        _d('insert_speed', 0.02, 'velocity limit from the pre-grasp point onto the handle',
+           1e-4, 1.0, 'm/s'),
+        _d('tracker_alpha', 0.05, "the pose tracker's alpha (alpha-beta filter)", 1e-4, 1.0),
+        _d('camera_noise_position', 0.0, "camera: the client pose's position noise (sigma per "
+           'axis)', 0.0, 1.0, 'm'),
+        _d('camera_noise_angle', 0.0, "camera: the client pose's rotation noise (sigma per "
+           'axis)', 0.0, 1.0, 'rad'),
+        _d('camera_latency', 0.0, 'camera: latency of the measured pose (whole steps)', 0.0,
+           10.0, 's'),
+        _d('camera_period', 0.0, 'camera: frame period (whole steps; 0: every step)', 0.0,
+           10.0, 's'),
     ],
     'recorder': [
         *GRAPH,

@@ -8,17 +8,18 @@ and the state topics to it and gates the start on the graph being complete.
 
 import time
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 from oossim_ros import loop
 from oossim_ros.wire import cdr, topics
+from oossim_ros.wire.stamp_sync import StampSync
 
 from oossim_ros.blocks.robot.step import robot_stepper
 from oossim_ros.ros import messages
 from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
 from oossim_ros.ros.middleware.startup import SETTLE_S, StartupGate
 
-_TOPICS = {t.name: t for t in loop.ALL}
 
 
 class RobotPlantNode(OossimNode):
@@ -34,13 +35,17 @@ class RobotPlantNode(OossimNode):
             for port in loop.outputs(loop.PLANT, p)}
         self.status_pub = self.pubs.pop(topics.ROBOT_STATUS.name)
         self._frames = {port.topic: port.frame for port in loop.outputs(loop.PLANT, p)}
-        (command,) = loop.inputs(loop.PLANT, p)
-        self._command_type = command.topic.type
-        self.create_subscription(messages.message_class(command.topic.type), command.topic.name,
-                                 self._on_command, self.input_qos(command.topic), raw=True)
+        # the command of a step: one topic, or (the hall) several matched by stamp
+        commands = loop.plant_command(p)
+        self._sync = StampSync(tuple(c.name for c in commands)) if len(commands) > 1 else None
+        for c in commands:
+            self.create_subscription(
+                messages.message_class(c.type), c.name,
+                lambda data, c=c: self._on_command(data, c), self.input_qos(c), raw=True)
+        known = {t.name: t for t in loop.recorded(p['servicer'])}
         self._gate = StartupGate(      # step 0 once the graph is matched (middleware.startup)
-            self, [n.strip() for n in p['wait_for_nodes'].split(',') if n.strip()], _TOPICS,
-            loop.consumers(), qos_for(topics.RECORDER_MATCHED))
+            self, [n.strip() for n in p['wait_for_nodes'].split(',') if n.strip()], known,
+            loop.consumers(servicer=p['servicer']), qos_for(topics.RECORDER_MATCHED))
         self._startup_deadline = time.monotonic() + p['startup_timeout']
         self._ready_since = None
         self._next_wait_log = time.monotonic() + 1.0
@@ -139,9 +144,9 @@ class RobotPlantNode(OossimNode):
                      KeyValue(key='latched', value=str(s.stop_latched).lower())]
         self.status_pub.publish(st)
 
-    def _on_command(self, data: bytes):
+    def _on_command(self, data: bytes, topic: topics.Topic):
         try:
-            msg = messages.read(data, self._command_type)
+            msg = messages.read(data, topic.type)
         except cdr.CdrError:
             self.count('rejected_malformed')
             return
@@ -151,7 +156,14 @@ class RobotPlantNode(OossimNode):
         if not messages.valid(msg.values):
             self.count('rejected_invalid')
             return
-        self.stepper.on_command(msg.stamp_ns, msg.values, time.monotonic())
+        if self._sync is None:
+            self.stepper.on_command(msg.stamp_ns, msg.values, time.monotonic())
+        else:
+            for stamp, parts in self._sync.add(topic.name, msg.stamp_ns, msg.values):
+                if parts:             # (a repeat of a step already complete: nothing)
+                    self.stepper.on_command(
+                        stamp, np.concatenate([parts[n] for n in self._sync.slots]),
+                        time.monotonic())
         self.finished = self.finished or self.stepper.finished
 
     def on_shutdown(self):

@@ -32,6 +32,10 @@ TCP_POSE = Topic('robot/tcp_pose', 'geometry_msgs/msg/PoseStamped')
 TCP_TWIST = Topic('robot/tcp_twist', 'geometry_msgs/msg/TwistStamped')
 TCP_ACCEL = Topic('robot/tcp_accel', 'geometry_msgs/msg/AccelStamped')
 PLANT_RECORD = Topic('robot/record', 'oossim_interfaces/msg/PlantRecord')
+# The servicer's arm in the hall (plant 'hall', scenario capture): its state, published by
+# the plant, and the command of servicer_arm (under the servicer's namespace: ``within``).
+ARM_STATE = Topic('arm/state', 'oossim_interfaces/msg/ArmState')
+ARM_COMMAND = Topic('arm/command', 'oossim_interfaces/msg/ArmCommand')
 ROBOT_STATUS = Topic('robot/status', 'diagnostic_msgs/msg/DiagnosticStatus', latched=True)
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock')
 DIAGNOSTICS = Topic('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
@@ -62,7 +66,18 @@ LAYOUTS: dict[str, tuple[str, ...]] = {
     'oossim_interfaces/msg/PlantRecord': ('fx', 'fy', 'fz', 'tx', 'ty', 'tz',
                                           *(f'q{i}' for i in range(1, 7)),
                                           *(f'qd{i}' for i in range(1, 7)), 'command_age'),
+    'oossim_interfaces/msg/ArmState': (*(f'q{i}' for i in range(1, 8)),
+                                       *(f'qd{i}' for i in range(1, 8)),
+                                       'finger_left', 'finger_right', 'finger_left_rate',
+                                       'finger_right_rate', 'grasped'),
+    'oossim_interfaces/msg/ArmCommand': (*(f'tau{i}' for i in range(1, 8)),
+                                         'force_left', 'force_right', 'phase'),
 }
+
+
+def within(namespace: str, topic: Topic) -> Topic:
+    """``topic`` as seen from outside ``namespace`` (``servicer/robot/tcp_pose``)."""
+    return Topic(f'{namespace}/{topic.name}', topic.type, topic.latched)
 
 
 def floats(vec) -> list[float]:

@@ -77,6 +77,15 @@ class ArmPayload:
         tau = pin.rnea(self.model, self.data, self.configuration(q), v, a)
         return -np.asarray(tau[:6])
 
+    def joint_gravity(self, q, R_ws=np.eye(3), g_world=GRAVITY) -> np.ndarray:
+        """g(q): the joint torques / finger forces that hold the arm still against gravity
+        (the sensor at rest with axes R_ws), order of ``q``'s joints."""
+        self.model.gravity = pin.Motion(np.asarray(R_ws, float).T @ np.asarray(g_world, float),
+                                        np.zeros(3))
+        zero = np.zeros(self.model.nv)
+        tau = pin.rnea(self.model, self.data, self.configuration(q), zero, zero)
+        return np.asarray(tau)[self._iv[:np.asarray(q).shape[0]]]
+
     def gravity_wrench(self, q, R_ws=np.eye(3), g_world=GRAVITY) -> np.ndarray:
         """F_g(q) = [f; τ]: the arm's weight on the sensor (sensor axes, τ about S)."""
         zero = np.zeros(self.model.nv)

@@ -3,6 +3,8 @@ stepper, built from the node's parameters."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from oossim_ros.blocks import rotation
@@ -18,6 +20,11 @@ from oossim_ros.config.blocks import ArmConfig, CarrierConfig
 def robot_stepper(p: dict, sink: StepperSink) -> PlantStepper:
     """The plant in steady motion at ``initial_twist`` (mock-up COM), stepped as
     ``timing`` and ``pipeline_depth`` say."""
+    if p['servicer'] != (p['plant'] == 'hall'):
+        raise ValueError(f"parameter 'robot_plant.plant' = {p['plant']!r}: the plant is 'hall' "
+                         "exactly when the graph-wide 'servicer' is true (scenario capture)")
+    if p['plant'] == 'hall':
+        return hall_stepper(p, sink)
     plant = ArmPlant(ArmConfig.from_node(p)) if p['plant'] == 'arm' else \
         CarrierPlant(CarrierConfig.from_node(p))
     initial = np.asarray(p['initial_twist'], float)
@@ -28,11 +35,36 @@ def robot_stepper(p: dict, sink: StepperSink) -> PlantStepper:
     if depth > L:
         raise ValueError(f"parameter 'robot_plant.pipeline_depth' = {depth} is larger than "
                          f"the plant's latency ({L} periods); allowed: -1 (= {L}) .. {L}")
+    return PlantStepper(plant, *_stepping(p, L if depth < 0 else depth), sink,
+                        initial_command=initial)
+
+
+def _stepping(p: dict, depth: int) -> tuple:
+    """(pushes, safety limits, stepper config) of the node's parameters."""
     total = int(round(p['duration'] / p['control_period'])) or None
-    return PlantStepper(
-        plant, PushSchedule(p['push_schedule'], p['push_profile']),
-        SafetyLimits(**{k: p[k] for k in SafetyLimits.__dataclass_fields__}),
-        StepperConfig(p['control_period'], total, p['timing'], L if depth < 0 else depth,
-                      p['lockstep_timeout'], p['lockstep_max_retries'],
-                      p['watchdog_timeout'], p['realtime_max_catchup']),
-        sink, initial_command=initial)
+    return (PushSchedule(p['push_schedule'], p['push_profile']),
+            SafetyLimits(**{k: p[k] for k in SafetyLimits.__dataclass_fields__}),
+            StepperConfig(p['control_period'], total, p['timing'], depth,
+                          p['lockstep_timeout'], p['lockstep_max_retries'],
+                          p['watchdog_timeout'], p['realtime_max_catchup']))
+
+
+def hall_stepper(p: dict, sink: StepperSink):
+    """The hall (scenario capture): both KR-120s in steady motion at their COM twists
+    (``initial_twist``, ``servicer_initial_twist``), the arm at rest."""
+    from oossim_ros.blocks.servicer.hall_plant import HallPlant
+    from oossim_ros.blocks.servicer.hall_stepper import HallStepper
+
+    client = ArmConfig.from_node(p)
+    servicer = dataclasses.replace(client, initial_position=tuple(p['servicer_initial_position']),
+                                   initial_orientation=tuple(p['servicer_initial_orientation']))
+    plant = HallPlant(client, servicer, p['arm_initial_joints'])
+    coms = (np.asarray(p['mockup_com'], float), np.asarray(p['servicer_bus_com'], float))
+    twists = (np.asarray(p['initial_twist'], float),
+              np.asarray(p['servicer_initial_twist'], float))
+    for robot, com, twist in zip(plant.robots, coms, twists):
+        _, quat = robot.tcp_pose()
+        robot.set_velocity(com_to_sensor(twist, rotation.to_matrix(quat) @ com))
+    depth = 0 if p['pipeline_depth'] < 0 else p['pipeline_depth']
+    initial = np.concatenate([*twists, np.zeros(10)])
+    return HallStepper(plant, *_stepping(p, depth), sink, initial, coms[1])

@@ -230,6 +230,17 @@ class PlantStepper:
         self.contact = self.plant.contact_wrench_world()
         self._snapshots[self.k] = (lever, self.contact)
 
+    # The command's path to the plant (a plant of several robots overrides these four).
+    def _violation(self, cmd: np.ndarray, dt: float, snapshot) -> str | None:
+        return self.limits.violation(cmd, self.held, dt, snapshot[1])
+
+    def _ramp(self) -> np.ndarray:
+        return self.limits.ramp_to_rest(self.held, self.cfg.period)
+
+    def _command(self, cmd: np.ndarray, snapshot) -> None:
+        """The COM twist command to the controller, moved to the sensor frame."""
+        self.plant.command(com_to_sensor(cmd, snapshot[0]))
+
     def _publish(self, now: float) -> None:
         self._sent_at.setdefault(self.k, now)
         if len(self._sent_at) > 1000:               # states whose command never came
@@ -271,14 +282,14 @@ class PlantStepper:
             dt = max(T, (cmd_step - prev) * T)
         if cmd_step is not None:
             self._held_stamp = cmd_step
-        lever, contact = self._snapshots.pop(j)
+        snapshot = self._snapshots.pop(j)
         if self.stop_cause is None:
-            cause = self.limits.violation(cmd, self.held, dt, contact)
+            cause = self._violation(cmd, dt, snapshot)
             if cause is not None:
                 self._protective_stop(j, f'safety limit: {cause}', latched=True, now=now)
         if self.stop_cause is not None:
-            cmd = self.limits.ramp_to_rest(self.held, T)
-        self.plant.command(com_to_sensor(cmd, lever))
+            cmd = self._ramp()
+        self._command(cmd, snapshot)
         self.held = np.asarray(cmd, float)
         self.c = j + 1
         self._retries = 0

@@ -24,6 +24,9 @@ restated by hand):
   (flange side) exerts on the child subtree (tool side), site axes, torque about the site;
   the payload's wrench on the sensor is its opposite (``Hall.sensor_wrench``), the
   convention of ``ft_sensor.arm_payload``;
+* the weld ``grasp`` (inactive) between ``servicer/gripper_base`` and ``client/mockup``:
+  ``Hall.close_weld`` fixes their relative pose of the moment (the grasp, as in
+  ``mujoco_world``);
 * gravity on, no wall; contact only pad–bar (the mock-up box has contype 1 and nothing has
   conaffinity 1; pads contype 2, bar conaffinity 2).
 
@@ -42,7 +45,7 @@ from oossim_ros.blocks import rotation
 from oossim_ros.blocks.robot.arm.description import GRAVITY, ArmDescription, rpy_matrix
 from oossim_ros.blocks.servicer.lwr_description import BASE_LINK, TCP_FRAME
 from oossim_ros.blocks.servicer.mujoco_world import (BAR_GEOM, CLIENT_BODY, GRASP_WELD,
-                                                     GraspGeometry, mjcf)
+                                                     GRIPPER_BODY, GraspGeometry, mjcf)
 from oossim_ros.blocks.servicer.orbit import HANDLE_FRAME, OrbitModel
 
 CLIENT = 'client/'
@@ -55,10 +58,11 @@ SERVICER_BASE = ((3.8, 0.0, 0.0), (0.0, 0.0, math.pi))
 SENSOR_TO_BASE = ((0.0, 0.0, 0.0), (math.pi, 0.0, 0.0))
 
 
-def default_handle(description: ArmDescription, standoff: float = 0.05):
-    """(xyz, rpy) in S: ``standoff`` off the centre of the box's +x face, handle z = −S x
-    (into the box), handle x = S z (the bar vertical), y = S y (the closing axis)."""
-    sx, _, sz = description.mockup_size
+def default_handle(mockup_size, standoff: float = 0.05):
+    """(xyz, rpy) in S: ``standoff`` off the centre of the +x face of the mock-up box of
+    edges ``mockup_size``, handle z = −S x (into the box), handle x = S z (the bar
+    vertical), y = S y (the closing axis)."""
+    sx, _, sz = mockup_size
     return (sx / 2 + standoff, 0.0, -sz / 2), (0.0, -math.pi / 2, 0.0)
 
 
@@ -78,10 +82,11 @@ def hall_spec(description: ArmDescription = ArmDescription(), orbit: OrbitModel 
               sensor_to_base=SENSOR_TO_BASE, handle=None,
               grasp: GraspGeometry = GraspGeometry(), timestep: float = 5e-4,
               integrator: str = 'Euler', joint_limits: bool = True,
-              gravity=GRAVITY) -> mujoco.MjSpec:
-    """The hall's spec (see the module doc); ``orbit`` supplies the LWR description."""
+              gravity=GRAVITY, armature=None) -> mujoco.MjSpec:
+    """The hall's spec (see the module doc); ``orbit`` supplies the LWR description;
+    ``armature``: the KR-120s' motor rotor inertias at the joints (6,), as ``ArmPlant``'s."""
     orbit = OrbitModel() if orbit is None else orbit
-    handle = default_handle(description) if handle is None else handle
+    handle = default_handle(description.mockup_size) if handle is None else handle
     hall = mujoco.MjSpec()
     hall.modelname = 'oossim_hall'
     hall.compiler.degree = False
@@ -103,7 +108,7 @@ def hall_spec(description: ArmDescription = ArmDescription(), orbit: OrbitModel 
     base.pos, base.quat = np.asarray(sensor_to_base[0], float), _quat(sensor_to_base[1])
 
     for prefix, pose in ((CLIENT, client_base), (SERVICER, servicer_base)):
-        kr = mujoco.MjSpec.from_string(description.mjcf(wall_on=False))
+        kr = mujoco.MjSpec.from_string(description.mjcf(wall_on=False, armature=armature))
         _sync_options(kr, hall)
         kr.delete(kr.geom('wall'))
         mock = kr.body(MOCKUP_BODY)
@@ -120,6 +125,10 @@ def hall_spec(description: ArmDescription = ArmDescription(), orbit: OrbitModel 
         frame = hall.worldbody.add_frame(pos=np.asarray(pose[0], float), quat=_quat(pose[1]))
         frame.attach_body(kr.body(KR_ROOT), prefix, '')
     hall.body(SERVICER + MOCKUP_BODY).add_frame().attach_body(base, SERVICER, '')
+    hall.add_equality(name=GRASP_WELD, type=mujoco.mjtEq.mjEQ_WELD,
+                      objtype=mujoco.mjtObj.mjOBJ_BODY, name1=SERVICER + GRIPPER_BODY,
+                      name2=CLIENT + MOCKUP_BODY, active=0, solref=list(grasp.weld_solref),
+                      data=[0.0] * 10 + [1.0, 0.0])
     return hall
 
 
@@ -155,6 +164,8 @@ class Hall:
         self.handle_site = CLIENT + HANDLE_FRAME
         self.tcp_site = SERVICER + TCP_FRAME
         self.bar_geom = CLIENT + BAR_GEOM
+        self.gripper_body = SERVICER + GRIPPER_BODY
+        self.weld = m.equality(GRASP_WELD).id
         self.pad_geoms = tuple(SERVICER + n for n in ('pad_left', 'pad_right'))
         self.actuators = np.array([m.actuator(SERVICER + n).id for n in
                                    self.orbit.arm.joint_names + self.orbit.arm.finger_names])
@@ -171,6 +182,26 @@ class Hall:
             a = np.asarray(arm_q, float)
             qpos[np.concatenate((self.arm, self.fingers))[:a.shape[0]]] = a
         mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def welded(self) -> bool:
+        return bool(self.data.eq_active[self.weld])
+
+    def close_weld(self) -> None:
+        """Activate the grasp weld at the present relative pose (anchor: the handle point,
+        in the mock-up frame), zero residual; mj_forward after it."""
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        g, c = m.body(self.gripper_body).id, m.body(self.mockup_body).id
+        r1, p1 = d.xmat[g].reshape(3, 3), d.xpos[g]
+        r2, p2 = d.xmat[c].reshape(3, 3), d.xpos[c]
+        anchor = r2.T @ (d.site_xpos[m.site(self.handle_site).id] - p2)
+        data = m.eq_data[self.weld]
+        data[0:3] = anchor
+        data[3:6] = r1.T @ (p2 + r2 @ anchor - p1)
+        data[6:10] = rotation.from_matrix(r1.T @ r2)
+        d.eq_active[self.weld] = 1
+        mujoco.mj_forward(m, d)
 
     def hold(self) -> None:
         """Static hold: q̇ = q̈ = 0 and qfrc_applied = mj_inverse's forces (gravity, and any

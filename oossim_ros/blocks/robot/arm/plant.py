@@ -220,8 +220,11 @@ class _PinocchioPhysics(_Physics):
 class ArmPlant(Plant):
     """KR-120-class arm carrying the mock-up; see the module docstring."""
 
-    def __init__(self, config: ArmConfig, motors: MotorParams | None = None) -> None:
-        """``motors``: the joint drives (None: ``kr120_motor_params`` of the rated speeds)."""
+    def __init__(self, config: ArmConfig, motors: MotorParams | None = None,
+                 physics=None) -> None:
+        """``motors``: the joint drives (None: ``kr120_motor_params`` of the rated speeds);
+        ``physics``: None (the back-end of ``config.backend``) or a factory
+        ``physics(description, h, armature)`` of a ``_Physics`` (a robot in a shared world)."""
         c = self.config = config
         self.backend = c.backend
         self.control_period, self.substeps = c.control_period, c.substeps
@@ -292,8 +295,10 @@ class ArmPlant(Plant):
         self._check_servo_stability(mass_q0)
 
         # physics
-        if self.backend == 'mujoco':
-            self.physics: _Physics = _MujocoPhysics(d, self._h, motors.armature, wall_x,
+        if physics is not None:
+            self.physics: _Physics = physics(d, self._h, motors.armature)
+        elif self.backend == 'mujoco':
+            self.physics = _MujocoPhysics(d, self._h, motors.armature, wall_x,
                                                     self.contact_enabled,
                                                     self.contact_stiffness,
                                                     self.contact_damping)
@@ -467,8 +472,10 @@ class ArmPlant(Plant):
                              f'{np.round(self._qd_max, 3).tolist()}')
         self._start(q, qd)
 
-    def _servo_period(self, q_s: np.ndarray, qd_s: np.ndarray) -> None:
-        """Run the servos and physics for one period from target q_s at rate qd_s."""
+    def servo_substeps(self, q_s: np.ndarray, qd_s: np.ndarray):
+        """The servos over one period from target q_s at rate qd_s: yields the joint torque
+        of each physics substep (the caller integrates it, h = T/substeps), then counts the
+        period. A shared world (``servicer.hall_plant``) steps several of these together."""
         ph, bank, h = self.physics, self.motors, self._h
         tau_ff = np.zeros(6)
         if self.gravity_feedforward:
@@ -480,10 +487,20 @@ class ArmPlant(Plant):
         for j in range(self.substeps):
             q, v = np.array(ph.q), np.array(ph.v)
             volt = bank.command_voltage(q_s + qd_s * (j * h), qd_s, q, v, v_ff)
-            ph.integrate(bank.advance(volt, v, h), h)
+            yield bank.advance(volt, v, h)
         self._servo_target = (q_s + qd_s * self.control_period, qd_s)
-        ph.forward(bank.joint_torque(np.array(ph.v)))
         self._k += 1
+
+    def output_torque(self) -> np.ndarray:
+        """The motors' joint torque at the present velocity (the outputs' forward pass)."""
+        return self.motors.joint_torque(np.array(self.physics.v))
+
+    def _servo_period(self, q_s: np.ndarray, qd_s: np.ndarray) -> None:
+        """Run the servos and physics for one period from target q_s at rate qd_s."""
+        ph, h = self.physics, self._h
+        for tau in self.servo_substeps(q_s, qd_s):
+            ph.integrate(tau, h)
+        ph.forward(self.output_torque())
 
     def step(self, cmd_twist6: Sequence[float]) -> None:
         """Advance one control period T with the command twist of S held."""
