@@ -17,7 +17,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 set -euo pipefail
 
 usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
-scenario=contact out="" prep_args=() composed=0 restart=0 ns_args=()
+scenario=contact out="" prep_args=() composed=0 restart=0 ns=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario="$2"; shift 2 ;;
@@ -25,8 +25,7 @@ while [ $# -gt 0 ]; do
     --composed) composed=1; shift ;;
     --namespace)
       [ $# -ge 2 ] || { echo "run_sim: error: $1 needs a value" >&2; exit 2; }
-      prep_args+=("$1" "$2"); ns="${2#/}"; ns="${ns%/}"
-      [ -z "$ns" ] || ns_args=(-r "__ns:=/$ns"); shift 2 ;;
+      prep_args+=("$1" "$2"); ns="${2#/}"; ns="${ns%/}"; shift 2 ;;
     --restart-on-failure) restart=1; shift ;;
     --duration|--delay-ms|--pc|--integrator|--delay-variation-ms|--jitter-ms|--loss|\
     --measurement-delay-ms|--timing|--rate|--seed|--set)
@@ -46,8 +45,9 @@ out="$(cd "$(dirname "$out")" && pwd)/$(basename "$out")"
 work="$(mktemp -d "${TMPDIR:-/tmp}/oossim-run.XXXXXX")"
 params="$work/run_parameters.yaml"
 python -m oossim_ros.tools.prepare_run --config-dir "$OOSSIM_ROOT/config" \
-  --scenario "$scenario" --bag-dir "$out" --output "$params" "${prep_args[@]}" \
-  || { rm -rf "$work"; exit 2; }
+  --scenario "$scenario" --bag-dir "$out" --output "$params" --nodes-file "$work/nodes" \
+  "${prep_args[@]}" || { rm -rf "$work"; exit 2; }
+mapfile -t graph_nodes <"$work/nodes"   # recorder, then the loop's (servicer/tdpa: under servicer/)
 
 run_epoch=$(( $(date +%s) - 1 ))   # shared-memory files from here on are this run's
 export ROS_DOMAIN_ID="${OOSSIM_DOMAIN_ID:-$(( (RANDOM % 99) + 1 ))}"   # tests use 215-232
@@ -73,9 +73,11 @@ for p in "${_prefixes[@]}"; do
 done
 [ -n "$prefix" ] || { echo "run_sim: error: oossim_ros not found on AMENT_PREFIX_PATH" >&2; exit 1; }
 start_node() {  # start_node NAME: one node, its own process, log in $work/logs
-  local name="$1"
-  "$prefix/lib/oossim_ros/$name" --ros-args "${ns_args[@]}" --params-file "$params" \
-    >>"$work/logs/$name.log" 2>&1 &
+  local name="$1" exe="${1##*/}" node_ns="${ns:+/$ns}" ns_args=()
+  [ "$exe" = "$name" ] || node_ns="$node_ns/${name%/*}"
+  [ -z "$node_ns" ] || ns_args=(-r "__ns:=$node_ns")
+  "$prefix/lib/oossim_ros/$exe" --ros-args "${ns_args[@]}" --params-file "$params" \
+    >>"$work/logs/${name//\//_}.log" 2>&1 &
   pid_of[$name]=$!
 }
 
@@ -101,13 +103,17 @@ stop_pids() {
 }
 
 # the plant (or the composed process) ends the run; the others are stopped after it
+if [ "$composed" = 1 ] && grep -q / "$work/nodes"; then
+  echo "run_sim: error: --composed runs the one-robot graph only, not scenario $scenario's servicer side" >&2
+  rm -rf "$work"; exit 2
+fi
 if [ "$composed" = 1 ]; then main_node=composed nodes_first=()
-else main_node=robot_plant nodes_first=(recorder ft_sensor satellite_dynamics delay_channel tdpa); fi
+else main_node=robot_plant nodes_first=("${graph_nodes[@]}"); fi
 cleanup() {
   trap - INT TERM EXIT
-  local pids=()
-  for n in "$main_node" tdpa delay_channel satellite_dynamics ft_sensor; do
-    [ -n "${pid_of[$n]:-}" ] && pids+=("${pid_of[$n]}")
+  local pids=() n
+  for n in "$main_node" "${nodes_first[@]}"; do
+    [ "$n" != recorder ] && [ -n "${pid_of[$n]:-}" ] && pids+=("${pid_of[$n]}")
   done
   [ ${#pids[@]} -gt 0 ] && stop_pids "${pids[@]}"
   [ -n "${pid_of[recorder]:-}" ] && stop_pids "${pid_of[recorder]}"
@@ -122,7 +128,7 @@ finish() {  # collect exit codes and logs, print the summary and the bag directo
     [ -n "${pid_of[$n]:-}${failed_rc[$n]:-}" ] || continue
     rc="${failed_rc[$n]:-0}"; [ "$rc" = 0 ] && { wait "${pid_of[$n]}" 2>/dev/null || rc=$?; }
     # 130/143: stopped by our own SIGINT/SIGTERM is a clean stop only with exit code 0
-    if [ "$rc" != 0 ]; then echo "run_sim: node $n exited with status $rc (log: $out/logs/$n.log)" >&2; code=1; fi
+    if [ "$rc" != 0 ]; then echo "run_sim: node $n exited with status $rc (log: $out/logs/${n//\//_}.log)" >&2; code=1; fi
   done
   if [ -d "$out" ]; then
     mkdir -p "$out/logs" && cp "$work"/logs/*.log "$out/logs/" 2>/dev/null || true
@@ -138,7 +144,7 @@ finish() {  # collect exit codes and logs, print the summary and the bag directo
     echo "run_sim: error: no bag was written" >&2; code=1
   fi
   for n in "${nodes_first[@]}" "$main_node"; do
-    [ -f "$work/logs/$n.log" ] && grep -h -E "error|Traceback" "$work/logs/$n.log" >&2 || true
+    [ -f "$work/logs/${n//\//_}.log" ] && grep -h -E "error|Traceback" "$work/logs/${n//\//_}.log" >&2 || true
   done
   rm -rf "$work"
   python -m oossim_ros.ros.middleware.shm_clean --since "$run_epoch" >&2 || true

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from oossim_ros import loop
+from oossim_ros.tools import prepare_run
 
 ROOT = Path(__file__).resolve().parents[1]
 # every block of the loop table and the recorder: setup.py, venv.sh and run_sim.sh list them
@@ -48,8 +49,11 @@ def test_colcon_layout_files():
 def test_the_scripts_start_and_install_every_node_of_the_loop_table():
     venv = next(line for line in (ROOT / 'scripts/venv.sh').read_text().splitlines()
                 if line.strip().startswith('for exe in'))
-    start = next(line for line in (ROOT / 'scripts/run_sim.sh').read_text().splitlines()
-                 if 'nodes_first=(' in line and 'main_node=robot_plant' in line)
-    for node in NODES:
+    assert 'nodes_first=("${graph_nodes[@]}")' in (ROOT / 'scripts/run_sim.sh').read_text()
+    for node in NODES + [b.node for b in loop.SERVICER_BLOCKS]:
         assert f' {node} ' in venv + ' ', node
-        assert node in start, node
+    for servicer in (False, True):       # run_sim starts what prepare_run lists: the table's
+        params = {loop.PLANT: {'servicer': servicer}}
+        started = prepare_run.graph_nodes(params)
+        assert sorted(started + [loop.PLANT]) == sorted(
+            ['recorder'] + [key for key, _, _ in loop.graph(servicer)])

@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 
 from oossim_ros.wire import topics as graph_topics
+from oossim_ros.config.run_config import SERVICER_CHAIN
 from oossim_ros.config.schema import NODE_PARAMETERS, defaults
 from oossim_ros.wire.topics import Topic
 from oossim_ros.wire.bag_reader import FIXED_LAYOUT
@@ -161,7 +162,7 @@ def node_parameters(bag: Any) -> tuple[dict[str, dict[str, Any]], list[str]]:
             doc = yaml.safe_load(text) or {}
             for node, body in doc.items():
                 if isinstance(body, dict):
-                    stored[node.rsplit('/', 1)[-1]] = dict(body.get('ros__parameters') or {})
+                    stored[_section(node)] = dict(body.get('ros__parameters') or {})
         except yaml.YAMLError as exc:
             notes.append(f'run_parameters unreadable ({exc.__class__.__name__})')
     if not stored:
@@ -175,9 +176,18 @@ def node_parameters(bag: Any) -> tuple[dict[str, dict[str, Any]], list[str]]:
     if not stored:
         notes.append('no stored run parameters: node defaults assumed')
     for node, values in stored.items():
+        if node in SERVICER_CHAIN and node not in params:
+            params[node] = defaults(SERVICER_CHAIN[node])
         if node in params:
             params[node].update(values)
     return params, notes
+
+
+def _section(key: str) -> str:
+    """A parameters-file key as its section: '/servicer/tdpa' -> 'servicer/tdpa' (the
+    capture's servicer side), '/NS/tdpa' -> 'tdpa' (a namespaced run)."""
+    name = key.strip('/')
+    return name if name in SERVICER_CHAIN else name.rsplit('/', 1)[-1]
 
 
 def control_period(params: dict[str, dict[str, Any]]) -> float:

@@ -152,7 +152,11 @@ def _plain(x: Any) -> Any:
 
 
 def to_json(result: Result) -> dict[str, Any]:
-    """Every figure as JSON-serialisable values (non-finite floats become null)."""
+    """Every figure as JSON-serialisable values (non-finite floats become null); a
+    capture's as its summary."""
+    if 'capture' in result:
+        from oossim_ros.analysis.capture_report import summary
+        result = dict(result, capture=summary(result['capture']))
     return _plain(result)
 
 

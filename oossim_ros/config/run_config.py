@@ -17,7 +17,7 @@ import yaml
 
 from oossim_ros.config.schema import (GRAPH, GRAPH_NAMES, NODE_PARAMETERS, ParameterError, spec_of,
                          validate_node)
-from oossim_ros.loop import CHAIN, SERVICER, SERVICER_SETTINGS
+from oossim_ros.loop import CHAIN, SERVICER, SERVICER_BLOCKS, SERVICER_SETTINGS
 
 WILDCARD = '/**'
 
@@ -46,6 +46,7 @@ def parse_value(text: str) -> Any:
 
 
 SERVICER_CHAIN = {f'{SERVICER}/{n}': n for n in CHAIN}    # section -> block of the servicer
+SERVICER_NODES = tuple(b.node for b in SERVICER_BLOCKS)     # in the capture's graph only
 
 
 def block_of(section: str) -> str:
@@ -97,12 +98,12 @@ def compose(scenario: dict[str, dict[str, Any]],
                 f"from the graph ('/**': {shared.get(name, 'default')!r}); set it in '/**' only")
     shared.update({p: v for n, p, v in overrides if n == WILDCARD})
     graph = {s.name: s.validate(shared.get(s.name, s.default)) for s in GRAPH}
-    sections = list(NODE_PARAMETERS)
-    if graph['servicer']:           # the capture: the servicer's chain too
-        sections += list(SERVICER_CHAIN)
+    sections = [n for n in NODE_PARAMETERS if n not in SERVICER_NODES]
+    if graph['servicer']:           # the capture: the servicer's chain and arm too
+        sections += list(SERVICER_CHAIN) + list(SERVICER_NODES)
     else:
         for node in list(scenario) + [n for n, _, _ in overrides]:
-            if node in SERVICER_CHAIN:
+            if node in SERVICER_CHAIN or node in SERVICER_NODES:
                 raise ParameterError(f"'{node}' is set, but the graph has no servicer side "
                                      "(the graph-wide 'servicer' is false)")
     result = {}

@@ -359,6 +359,8 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _d('insert_speed', 0.02, 'velocity limit from the pre-grasp point onto the handle',
            1e-4, 1.0, 'm/s'),
         _d('tracker_alpha', 0.05, "the pose tracker's alpha (alpha-beta filter)", 1e-4, 1.0),
+        _v('relative_damping', [200.0, 20.0], 'after the grasp: damping of the relative twist '
+           'of client and bus, linear (N*s/m) and angular (N*m*s/rad)', 0.0, 1e5),
         _d('camera_noise_position', 0.0, "camera: the client pose's position noise (sigma per "
            'axis)', 0.0, 1.0, 'm'),
         _d('camera_noise_angle', 0.0, "camera: the client pose's rotation noise (sigma per "

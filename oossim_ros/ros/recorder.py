@@ -46,12 +46,13 @@ class RecorderNode(OossimNode):
             raise ValueError(f"parameter 'recorder.bag_dir' = {p['bag_dir']!r} already exists; "
                              "allowed: a path that does not exist yet")
         wanted = [t.strip() for t in p['topics'].split(',') if t.strip()]
-        by_name = {t.name: t for t in loop.ALL}
+        graph_topics = loop.recorded(p['servicer'])
+        by_name = {t.name: t for t in graph_topics}
         unknown = [t for t in wanted if t not in by_name]
         if unknown:
             raise ValueError(f"parameter 'recorder.topics' names unknown topic {unknown[0]!r}; "
                              f"allowed: {', '.join(by_name)}")
-        chosen = [by_name[t] for t in wanted] if wanted else list(loop.ALL)
+        chosen = [by_name[t] for t in wanted] if wanted else graph_topics
         self.writer = BagWriter(p['bag_dir'], flush_interval_s=p['flush_interval'])
         run_params = ''
         if p['run_parameters_file']:
@@ -61,13 +62,13 @@ class RecorderNode(OossimNode):
             'run_parameters': run_params, 'created_unix_ns': str(time.time_ns())})
         self.node_parameters: list[str] = []
         self._subs: dict[str, object] = {}     # relative topic name -> subscription
-        per_step = {x.name for x in loop.ANY_STEP}
+        per_step = {x.name for x in loop.recorded_per_step(p['servicer'])}
         self._last_stamp: dict[int, int] = {}  # per-step channel -> newest stamp recorded
         for t in chosen:
             resolved = self.resolve_topic_name(t.name)
             offered = qos_dict(writer_qos(t))     # what the nodes' writers offer
             channel = self.writer.add_topic(resolved, t.type, [offered])
-            if t is topics.PARAMETERS:
+            if t.name.endswith(topics.PARAMETERS.name) and t.type == topics.PARAMETERS.type:
                 callback = lambda data, ch=channel: self._on_parameters(ch, data)  # noqa: E731
             elif t.name in per_step:
                 self._last_stamp[channel] = -1

@@ -61,7 +61,11 @@ def _load(path: str) -> dict[str, Any]:
     if not any(present(bag, t) for t in expected_topics(params)):
         raise UsageError(f'{path} holds none of the oossim_ros graph topics '
                          f'(topics: {", ".join(sorted(bag.topics)) or "none"})')
-    return analyze_bag(bag)
+    result = analyze_bag(bag)
+    from oossim_ros.analysis import capture_report
+    if capture_report.is_capture(bag):
+        result['capture'] = capture_report.capture_figures(bag, params)
+    return result
 
 
 def run(argv: list[str] | None = None) -> int:
@@ -73,6 +77,9 @@ def run(argv: list[str] | None = None) -> int:
     for name, r in zip(names, results):
         lines = [f'note: {n}' for n in r['notes']]
         lines.append(format_table(r))
+        if 'capture' in r:
+            from oossim_ros.analysis.capture_report import format_capture
+            lines.append(format_capture(r['capture']))
         blocks.append('\n'.join(lines))
     print('\n\n'.join(blocks))
     pairs = list(zip(names, results))
@@ -88,7 +95,11 @@ def run(argv: list[str] | None = None) -> int:
             raise UsageError(f'--plots {a.plots}: {exc.strerror or exc}') from None
         paths = []
         for name, r in pairs:
-            paths += plot_bag(r, out if len(pairs) == 1 else out / name.replace('#', '_'))
+            where = out if len(pairs) == 1 else out / name.replace('#', '_')
+            paths += plot_bag(r, where)
+            if 'capture' in r:
+                from oossim_ros.analysis.capture_report import plot_capture
+                paths += plot_capture(r['capture'], where)
         if a.compare:
             paths += plot_compare(pairs, out)
         print(f'\nplots ({len(paths)}):')

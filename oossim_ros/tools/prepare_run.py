@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from oossim_ros import loop
 from oossim_ros.blocks.delay.delay_line import path_model
 from oossim_ros.config.schema import DOUBLE, GRAPH, INT, ParameterError, spec_of
 from oossim_ros.blocks.robot.pushes import PushSchedule
@@ -58,14 +59,28 @@ def overrides_from_args(a: argparse.Namespace) -> list[tuple[str, str, object]]:
 
 def check_consistency(params: dict) -> None:
     """Constraints between parameters that per-parameter ranges cannot express."""
-    dc = params['delay_channel']
-    try:
-        path_model(dc, '', 0)
-        path_model(dc, 'measurement_', 0)
-    except ValueError as exc:
-        raise ParameterError(str(exc)) from None
-    params['satellite_dynamics']['measurement_path'] = dc['measurement_path']
+    for ns in ('', 'servicer/') if 'servicer/delay_channel' in params else ('',):
+        dc = params[ns + 'delay_channel']
+        try:
+            path_model(dc, '', 0)
+            path_model(dc, 'measurement_', 0)
+        except ValueError as exc:
+            raise ParameterError(f'{ns}{exc}') from None
+        params[ns + 'satellite_dynamics']['measurement_path'] = dc['measurement_path']
     plant = params['robot_plant']
+    if plant['servicer']:
+        if plant['plant'] != 'hall':
+            raise ParameterError(f"robot_plant.plant = {plant['plant']!r}: the capture's graph "
+                                 "(servicer: true) needs the plant 'hall'")
+        levers = {'robot_plant.servicer_bus_com': plant['servicer_bus_com'],
+                  'servicer_arm.bus_com': params['servicer_arm']['bus_com'],
+                  'servicer/tdpa.mockup_com': params['servicer/tdpa']['mockup_com']}
+        if len({tuple(v) for v in levers.values()}) > 1:
+            raise ParameterError('the servicer bus COM differs between ' + ', '.join(
+                f'{k} = {v}' for k, v in levers.items()) + ': set the same point in all three')
+    elif plant['plant'] == 'hall':
+        raise ParameterError("robot_plant.plant = 'hall' needs the capture's graph (the "
+                             "graph-wide 'servicer: true', scenario capture)")
     try:
         PushSchedule(plant['push_schedule'], plant['push_profile'])
     except ValueError as exc:
@@ -92,6 +107,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--namespace', default='')
     ap.add_argument('--bag-dir', required=True)
     ap.add_argument('--output', required=True, help='ros__parameters file to write')
+    ap.add_argument('--nodes-file', help="file to write the graph's nodes to start besides "
+                    'the plant, one section per line (servicer/tdpa: tdpa under servicer/)')
     a = ap.parse_args(argv)
     try:
         scenario_file = Path(a.config_dir) / f'{a.scenario}.yaml'
@@ -108,7 +125,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f'run_sim: error: {exc}', file=sys.stderr)
         return 2
     Path(a.output).write_text(to_ros_parameters(params, namespace))
+    if a.nodes_file:
+        Path(a.nodes_file).write_text(''.join(f'{n}\n' for n in graph_nodes(params)))
     return 0
+
+
+def graph_nodes(params: dict) -> list[str]:
+    """The nodes run_sim starts before the plant: the recorder, then the loop table's."""
+    return ['recorder'] + [key for key, _, _ in loop.graph(params[loop.PLANT]['servicer'])
+                           if key != loop.PLANT]
 
 
 if __name__ == '__main__':

@@ -54,7 +54,8 @@ class ServicerArmStep:
         dt = p['control_period']
         self.params = CaptureParameters(dt=dt, approach_speed=p['approach_speed'],
                                         insert_speed=p['insert_speed'],
-                                        tracker_alpha=p['tracker_alpha'])
+                                        tracker_alpha=p['tracker_alpha'],
+                                        relative_damping=tuple(p['relative_damping']))
         latency = int(round(p['camera_latency'] / dt))
         frames = max(1, int(round(p['camera_period'] / dt)))
         self._camera_steps = (latency, frames)

@@ -340,15 +340,22 @@ def start_state(orbit: OrbitModel, scenario: CaptureScenario, params: CapturePar
 def run_capture(scenario: CaptureScenario = CaptureScenario(),
                 params: CaptureParameters = CaptureParameters(),
                 orbit: OrbitModel | None = None, record_every: int = 10,
-                simulator=OrbitSimulator) -> CaptureResult:
+                simulator=OrbitSimulator, start=None,
+                impedance: JointImpedance | None = None) -> CaptureResult:
     """Simulate the capture; the loop, not the controller, decides physically whether the
     closing fingers catch the bar (true pose within 10 mm / 5° when they reach it).
     Momentum and the series are sampled every ``record_every`` steps. ``simulator``:
-    ``OrbitSimulator`` or a factory of another world of its interface (same call)."""
+    ``OrbitSimulator`` or a factory of another world of its interface (same call).
+    ``start``: (q0, v0) of a given start (the arm's q_d starts at its q; default
+    ``start_state``); ``scenario.q_grasp`` is the IK's rest posture."""
     orbit = OrbitModel() if orbit is None else orbit
-    q0, v0, q_start = start_state(orbit, scenario, params)
+    if start is None:
+        q0, v0, q_start = start_state(orbit, scenario, params)
+    else:
+        q0, v0 = (np.asarray(x, float) for x in start)
+        q_start = q0[orbit.arm_q]
     sim = simulator(orbit, q0, v0, dt=params.dt)
-    ctl = CaptureController(orbit, q_start, scenario.q_grasp, params,
+    ctl = CaptureController(orbit, q_start, scenario.q_grasp, params, impedance=impedance,
                             latency_steps=scenario.latency_steps,
                             frame_steps=scenario.frame_steps)
     camera = PoseCamera(scenario.noise_position, scenario.noise_angle,
@@ -356,7 +363,8 @@ def run_capture(scenario: CaptureScenario = CaptureScenario(),
     m0 = sim.momentum()
     arm = orbit.arm
     tau_lim, vel_lim = arm.torque_limit, arm.velocity_limit
-    series = {k: [] for k in ('t', 'phase', 'p', 'L', 'relative_rate', 'tau', 'force')}
+    series = {k: [] for k in ('t', 'phase', 'p', 'L', 'relative_rate', 'tau', 'force',
+                              'bus', 'client', 'q', 'v')}
     lin_drift = ang_drift = origin_drift = tau_ratio = demand_ratio = vel_ratio = 0.0
     peak_f = peak_t = lock_error = 0.0
     energy = [math.nan, math.nan]
@@ -406,6 +414,10 @@ def run_capture(scenario: CaptureScenario = CaptureScenario(),
             series['relative_rate'].append(float(np.linalg.norm(w_client - w_bus)))
             series['tau'].append(u[:7].copy())
             series['force'].append(sim.constraint_wrench.copy() if sim.grasped else np.zeros(6))
+            series['bus'].append(sim.q[orbit.bus_q].copy())          # xyz, quaternion xyzw
+            series['client'].append(sim.q[orbit.client_q].copy())
+            series['q'].append(sim.q.copy())
+            series['v'].append(sim.v.copy())
         if sim.grasped and sim.time >= capture_time + scenario.after_capture - 1e-9:
             w_bus, w_client = orbit.body_angular_velocities(sim.q, sim.v)
             rel_after = float(np.linalg.norm(w_client - w_bus))

@@ -188,8 +188,7 @@ class HallPlant:
         """One period T of both robots and the arm (the robots' FIFOs give the targets)."""
         m, d = self.hall.model, self.hall.data
         servos = [(r.physics.idx, r.servo_substeps(*r.fifo.pop())) for r in self.robots]
-        d.ctrl[self.hall.actuators] = np.clip(self.arm_command + self.gravity_torque(),
-                                              -self._torque_limit, self._torque_limit)
+        self._actuate()
         for _ in range(self.substeps):
             for idx, torques in servos:
                 d.qfrc_applied[idx] = next(torques)
@@ -201,8 +200,15 @@ class HallPlant:
         if not self.hall.welded and self.phase == CLOSE_PHASE:
             self._try_grasp()
 
+    def _actuate(self) -> None:
+        """The arm's actuators for the next period: the command + g(q), limited."""
+        self.hall.data.ctrl[self.hall.actuators] = np.clip(
+            self.arm_command + self.gravity_torque(), -self._torque_limit, self._torque_limit)
+
     def _forward(self) -> None:
+        """The output pass at the present state (the arm's actuators as they act next)."""
         d = self.hall.data
+        self._actuate()
         for r in self.robots:
             d.qfrc_applied[r.physics.idx] = r.output_torque()
         mujoco.mj_forward(self.hall.model, d)
