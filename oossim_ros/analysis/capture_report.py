@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 
 from oossim_ros.analysis import capture_run
-from oossim_ros.analysis.common import present, resolve
+from oossim_ros.analysis.common import columns, present, resolve
+from oossim_ros.wire import topics as graph_topics
 from oossim_ros.analysis.plots import _figure, _save
 
 
@@ -22,7 +23,8 @@ def capture_figures(bag: Any, params: dict, reference: bool = True) -> dict:
     data = {}
     for topic in capture_run.TOPICS:
         name = resolve(bag, topic)
-        data[topic.name] = (bag.stamp(name), bag.values(name))
+        cols = columns(topic, *graph_topics.LAYOUTS[topic.type])   # the bag's order
+        data[topic.name] = (bag.stamp(name), bag.values(name)[:, cols])
     return capture_run.analyze(params, data, reference=reference)
 
 
