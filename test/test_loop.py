@@ -6,17 +6,27 @@ from oossim_ros.config.schema import NODE_PARAMETERS
 from oossim_ros.wire import topics as t
 
 
+def _resolved_ports(servicer):
+    """(key, inputs, outputs) of every node of the graph, topics as the root sees them."""
+    for key, b, ns in loop.graph(servicer):
+        p = dict(loop.SERVICER_SETTINGS.get(key, {})) if servicer else {}
+        yield (key, [(loop.resolved(x.topic, ns), x) for x in loop.inputs(b.node, p)],
+               [(loop.resolved(x.topic, ns), x) for x in loop.outputs(b.node, p)])
+
+
 def test_every_input_is_the_output_of_exactly_one_block():
-    publishers = {}
-    for b in loop.BLOCKS:
-        for p in b.outputs:
-            assert p.topic not in publishers, f'{p.topic.name} published by two blocks'
-            publishers[p.topic] = b.node
-    for b in loop.BLOCKS:
-        for p in b.inputs:
-            assert p.topic in publishers, f'{b.node} reads {p.topic.name}, which nobody publishes'
-            assert publishers[p.topic] != b.node
-            assert p.topic.type in t.LAYOUTS      # a fixed layout: decoded by field count
+    for servicer in (False, True):           # the one-robot graph and the capture's
+        publishers = {}
+        for key, _, outs in _resolved_ports(servicer):
+            for topic, _ in outs:
+                assert topic not in publishers, f'{topic.name} published by two blocks'
+                publishers[topic] = key
+        for key, ins, _ in _resolved_ports(servicer):
+            for topic, _ in ins:
+                assert topic in publishers, f'{key} reads {topic.name}, which nobody publishes'
+                assert publishers[topic] != key
+                assert topic.type in t.LAYOUTS      # a fixed layout: decoded by field count
+    assert len(list(_resolved_ports(True))) == len(loop.BLOCKS) + len(loop.CHAIN) + 1
 
 
 def test_the_loop_is_closed_robot_ft_satellite_delay_tdpa_robot():

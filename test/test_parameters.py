@@ -3,6 +3,8 @@
 from pathlib import Path
 
 import pytest
+
+from oossim_ros import loop
 import yaml
 
 from oossim_ros.config.schema import NODE_PARAMETERS, ParameterError, validate_node
@@ -23,9 +25,12 @@ def test_every_parameter_has_description_and_valid_default():
 @pytest.mark.parametrize('scenario', sorted(p.stem for p in CONFIG.glob('*.yaml')))
 def test_scenarios_compose(scenario):
     params = compose(load_scenario(CONFIG / f'{scenario}.yaml'), [])
-    assert set(params) == set(NODE_PARAMETERS)
-    # what the nodes are started with parses back to the same values
-    assert {k: v['ros__parameters'] for k, v in yaml.safe_load(
+    servicer = params['robot_plant']['servicer']
+    assert servicer == (scenario == 'capture')
+    assert set(params) == {key for key, _, _ in loop.graph(servicer)} | {'recorder'}
+    # what the nodes are started with parses back to the same values (the servicer's
+    # sections keyed by their full names, /servicer/tdpa)
+    assert {k.lstrip('/'): v['ros__parameters'] for k, v in yaml.safe_load(
         to_ros_parameters(params)).items()} == params
 
 
@@ -33,7 +38,7 @@ def test_a_namespaced_parameters_file_keys_every_node_by_its_full_name():
     from oossim_ros.config.run_config import check_namespace
     params = compose(load_scenario(CONFIG / 'contact.yaml'), [])
     doc = yaml.safe_load(to_ros_parameters(params, check_namespace('/servicer/')))
-    assert set(doc) == {f'/servicer/{n}' for n in NODE_PARAMETERS}
+    assert set(doc) == {f'/servicer/{n}' for n in NODE_PARAMETERS if n != 'servicer_arm'}
     assert doc['/servicer/tdpa']['ros__parameters'] == params['tdpa']
     assert check_namespace('a/b_2') == 'a/b_2' and check_namespace('') == ''
     for bad in ('9lives', 'a//b', 'a-b', 'a b'):
@@ -134,7 +139,7 @@ def test_rate_sets_the_sample_time_of_every_node(tmp_path):
                              '--rate', '500']) == 0
     params = yaml.safe_load(out.read_text())
     assert {n: v['ros__parameters']['control_period'] for n, v in params.items()} == \
-        {n: 0.002 for n in NODE_PARAMETERS}
+        {n: 0.002 for n in NODE_PARAMETERS if n != 'servicer_arm'}
 
 
 def test_command_line_sections_of_a_node(tmp_path):
