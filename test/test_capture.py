@@ -60,7 +60,8 @@ def test_the_orbit_reference_of_the_capture_conserves_momentum(orbit):
         *(lambda m: (m['p'], m['L']))(capture_run.cap.momentum_series(
             capture_run.orbit_of(params), series)), series['t'])
     assert fig['linear'] < 1e-9 and fig['angular'] < 1e-9
-    assert math.degrees(result.relative_rate_after) < 0.1
+    post = capture_run.cap.post_capture(series, result.capture_time, AFTER)
+    assert post['end_time'] >= AFTER - 0.02 and math.degrees(post['at_end']) < 0.1
 
 
 @pytest.mark.parametrize('delay_ms', [0.0, 20.0])
