@@ -3,7 +3,10 @@
 # the servicer's KR-120 renders the 300 kg bus that carries the LWR on its FT sensor
 # (the servicer's chain: the sections servicer/*). servicer_arm reaches the handle on the
 # client mock-up's +x face, closes the gripper and damps the relative motion; the plant
-# welds the grasp when the fingers close on the bar.
+# welds the grasp when the fingers close on the bar. Both satellites use the passive
+# integrator; both TDPAs the plain delay-port observer (the channel observer, which also
+# watches the robot's lag, fights the arm's internal forces after the grasp: at 20 ms the
+# relative rate then stays at ~0.2 deg/s).
 /**:
   ros__parameters:
     control_period: 0.001
@@ -12,6 +15,7 @@
     servicer: true
 satellite_dynamics:
   ros__parameters:
+    integrator: passive
     mass: 100.0
     inertia: [6.0, 0.0, 0.0, 0.0, 8.0, 0.0, 0.0, 0.0, 10.0]
     initial_position: [1.35, 0.0, 1.2]
@@ -29,8 +33,10 @@ tdpa:
   ros__parameters:
     mockup_com: [0.0, 0.0, -0.3]
     pc_mode: standard
+    observer: delay
 servicer/satellite_dynamics:
   ros__parameters:
+    integrator: passive
     mass: 300.0
     inertia: [40.0, 0.0, 0.0, 0.0, 45.0, 0.0, 0.0, 0.0, 35.0]
     initial_position: [1.35, 0.0, 2.1]
@@ -49,6 +55,7 @@ servicer/tdpa:
   ros__parameters:
     mockup_com: [0.0, 0.0, 0.6]
     pc_mode: standard
+    observer: delay
 servicer_arm:
   ros__parameters:
     mockup_com: [0.0, 0.0, -0.3]

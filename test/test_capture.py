@@ -82,19 +82,17 @@ def test_the_facility_captures_the_tumbling_client(orbit, delay_ms):
           f"{fig['pose_error']['client_max']}, mujoco {fig['mujoco_check']:.1e}")
     assert ev['captured'] and abs(ev['time'] - ref_result.capture_time) < 1.0
     assert post['end_time'] >= AFTER - 0.01
-    # the goal, < 0.1 deg/s 5 s after the capture, is met at 0 ms (measured 0.005); at
-    # 20 ms the rate still decays (measured 0.22 deg/s at +5 s): README, capture
-    rate_bound = 0.1 if delay_ms == 0.0 else 0.4
-    assert math.degrees(post['at_end']) < rate_bound
-    assert post['at_end'] < 0.5 * post['at_capture']
+    # the goal: < 0.1 deg/s 5 s after the capture (measured 0.0045 at 0 and at 20 ms)
+    assert math.degrees(post['at_end']) < 0.1
+    assert post['at_end'] < 0.01 * post['at_capture']
     assert fig['mujoco_check'] < 1e-6
     drift = fig['momentum_drift']
     # FT noise (0.2 N, 0.02 N·m per sample) random-walks the rendered momentum: measured
-    # 0.076 N·s / 0.062 N·m·s at 0 ms (README: the 2 % goal is not met)
-    bound = 0.15 if delay_ms == 0.0 else 0.4      # measured 0.23 / 0.20 at 20 ms
-    assert drift['linear'] < bound and drift['angular'] < bound
+    # 0.069 / 0.058 at 0 ms, 0.060 / 0.063 at 20 ms (N·s, N·m·s; README: the 2 % goal
+    # of ‖p0‖ = 0.1 N·s is not met)
+    assert drift['linear'] < 0.15 and drift['angular'] < 0.15
     before = fig['pose_error']['t'] < ev['time']
-    mm, deg = (5.0, 0.5) if delay_ms == 0.0 else (10.0, 1.5)     # the goal; 20 ms: measured
-    for body in ('bus', 'client'):
-        assert np.max(fig['pose_error'][body]['position_mm'][before]) < mm
-        assert np.max(fig['pose_error'][body]['attitude_deg'][before]) < deg
+    for body in ('bus', 'client'):          # the goal, 5 mm and 0.5 deg (after the grasp
+        #                                        the capture times differ: README)
+        assert np.max(fig['pose_error'][body]['position_mm'][before]) < 5.0
+        assert np.max(fig['pose_error'][body]['attitude_deg'][before]) < 0.5
