@@ -119,7 +119,8 @@ ALL: list[Topic] = _unique([p.topic for b in BLOCKS for p in b.outputs
                             if p.when != 'servicer'] + list(NODE_TOPICS))
 PER_STEP: list[Topic] = _unique(p.topic for b in BLOCKS for p in b.outputs
                                 if p.per_step and not p.when)
-ANY_STEP: list[Topic] = _unique(p.topic for b in BLOCKS for p in b.outputs if p.per_step)
+ANY_STEP: list[Topic] = _unique(p.topic for b in BLOCKS for p in b.outputs
+                                if p.per_step and p.when != 'servicer')
 
 
 def graph(servicer: bool = False) -> list[tuple[str, Block, str]]:

@@ -27,7 +27,7 @@ from oossim_ros.wire.bag_writer import BagWriter, message_definition, type_hash
 from test_bag_writer import plain
 
 VENV = Path(sys.prefix)
-TYPES = ['SatelliteRecord', 'DelayRecord', 'TdpaRecord', 'PlantRecord']
+TYPES = ['SatelliteRecord', 'DelayRecord', 'TdpaRecord', 'PlantRecord', 'ArmState', 'ArmCommand']
 T0 = 1_700_000_000_000_000_000
 
 

@@ -74,6 +74,15 @@ def test_derived_topic_lists():
     assert set(loop.ANY_STEP) - set(loop.PER_STEP) == {t.DELAY_WRENCH}
     assert {t.DIAGNOSTICS, t.PARAMETERS, t.PARAMETER_CHANGES} <= set(loop.ALL)
     assert t.RECORDER_MATCHED not in loop.ALL      # a start-up report, not recorded
+    # the capture's graph: the servicer's chain and arm topics besides, under servicer/
+    capture = loop.recorded(True)
+    assert set(loop.ALL) < set(capture) and len(capture) == len(set(capture))
+    extra = {x.name for x in capture} - {x.name for x in loop.ALL}
+    assert all(n.startswith('servicer/') for n in extra)
+    assert {'servicer/arm/state', 'servicer/arm/command', 'servicer/tdpa/twist',
+            'servicer/diagnostics', 'servicer/oossim/parameters'} <= extra
+    assert set(loop.recorded_per_step(False)) == set(loop.ANY_STEP)
+    assert t.within('servicer', t.ARM_COMMAND) in loop.recorded_per_step(True)
 
 
 def test_the_pure_loop_is_the_same_at_every_pipeline_depth_and_feels_the_contact():

@@ -15,7 +15,8 @@ restated by hand):
   180° about z: facing the client), its mock-up box deleted and its mock-up body made
   massless, so that ``servicer/mockup`` is the sensor's tool side; on it, at
   ``sensor_to_base`` (xyz, rpy of the LWR base in S; default: base z = −S z, the arm
-  hanging where the mock-up hung), the LWR + gripper bodies of ``mujoco_world.mjcf``
+  hanging where the mock-up hung; the sensor site moves onto the LWR base, same pose),
+  the LWR + gripper bodies of ``mujoco_world.mjcf``
   (``servicer/lwr_link_0..7``, ``servicer/lwr_a1..7``, ``servicer/gripper_base``, the
   fingers ``servicer/finger_left|right``, pads, site ``servicer/gripper_tcp``, the 9 motors);
   no bus, no free joint;
@@ -125,6 +126,15 @@ def hall_spec(description: ArmDescription = ArmDescription(), orbit: OrbitModel 
         frame = hall.worldbody.add_frame(pos=np.asarray(pose[0], float), quat=_quat(pose[1]))
         frame.attach_body(kr.body(KR_ROOT), prefix, '')
     hall.body(SERVICER + MOCKUP_BODY).add_frame().attach_body(base, SERVICER, '')
+    # the servicer's sensor site on the LWR base, at S: MuJoCo's torque sensor on the
+    # massless mock-up body reads wrong once the flange rotates and accelerates (off by
+    # N·m against the same site on the LWR base and against Pinocchio's RNEA, which agree
+    # to 1e-13); the force and torque sensors follow the site by its name
+    hall.delete(hall.site(SERVICER + SENSOR_SITE))
+    xyz, rpy = (np.asarray(a, float) for a in sensor_to_base)
+    r = rpy_matrix(rpy)
+    hall.body(SERVICER + BASE_LINK).add_site(name=SERVICER + SENSOR_SITE, pos=-r.T @ xyz,
+                                             quat=rotation.from_matrix(r.T))
     hall.add_equality(name=GRASP_WELD, type=mujoco.mjtEq.mjEQ_WELD,
                       objtype=mujoco.mjtObj.mjOBJ_BODY, name1=SERVICER + GRIPPER_BODY,
                       name2=CLIENT + MOCKUP_BODY, active=0, solref=list(grasp.weld_solref),

@@ -42,8 +42,12 @@ class HallRobot:
     (position p_b, rotation R_b of the base in the world). ``integrate`` only sets the
     torque: ``HallPlant`` steps the world."""
 
-    def __init__(self, hall: Hall, robot: str, base):
+    def __init__(self, hall: Hall, robot: str, base, averaged: bool = False):
+        """``averaged``: ``flange_wrench`` is the mean of the sensor over the last period's
+        physics substeps (``HallPlant`` feeds it), not its value at the state."""
         self.hall, self.model, self.data = hall, hall.model, hall.data
+        self.averaged = averaged
+        self._sum, self._n, self._mean = np.zeros(6), 0, None
         self.idx = getattr(hall, robot)
         m = self.model
         self._site = m.site(hall.sites[robot]).id
@@ -99,9 +103,23 @@ class HallRobot:
                                      self._site, out, 0)
         return self._base_axes(np.concatenate((out[3:] + self.model.opt.gravity, out[:3])))
 
-    def flange_wrench(self) -> np.ndarray:
+    def _reading(self) -> np.ndarray:
         s = self.data.sensordata
         return -np.concatenate((s[self._adr_f:self._adr_f + 3], s[self._adr_t:self._adr_t + 3]))
+
+    def sample(self) -> None:
+        """After an mj_step: its sensor data are those of the substep's start."""
+        self._sum += self._reading()
+        self._n += 1
+
+    def end_period(self) -> None:
+        if self._n:
+            self._mean, self._sum, self._n = self._sum / self._n, np.zeros(6), 0
+
+    def flange_wrench(self) -> np.ndarray:
+        if self.averaged and self._mean is not None:
+            return self._mean.copy()
+        return self._reading()
 
     def mockup_com_world(self) -> np.ndarray:
         return self._r_b.T @ (self.data.xipos[self._body] - self._p_b)
@@ -137,11 +155,11 @@ class HallPlant:
         self._grasp_geometry = grasp
         self.hall: Hall | None = None
 
-        def view(robot, base):
+        def view(robot, base, averaged=False):
             def make(desc, h, armature):
                 if self.hall is None:
                     self.hall = Hall(description, timestep=h, armature=armature, grasp=grasp)
-                return HallRobot(self.hall, robot, base)
+                return HallRobot(self.hall, robot, base, averaged)
             return make
 
         self.client = ArmPlant(client, physics=view('client', ((0, 0, 0), (0, 0, 0))))
@@ -151,7 +169,8 @@ class HallPlant:
         servicer = dataclasses.replace(servicer, mockup_mass=payload.mass,
                                        mockup_com=tuple(payload.com(arm[:7])),
                                        contact_enabled=False)
-        self.servicer = ArmPlant(servicer, physics=view('servicer', SERVICER_BASE))
+        self.servicer = ArmPlant(servicer, physics=view('servicer', SERVICER_BASE,
+                                                        averaged=True))
         self.robots = (self.client, self.servicer)
         h = self.hall
         self._torque_limit = np.concatenate([h.orbit.arm.torque_limit,
@@ -189,14 +208,21 @@ class HallPlant:
         m, d = self.hall.model, self.hall.data
         servos = [(r.physics.idx, r.servo_substeps(*r.fifo.pop())) for r in self.robots]
         self._actuate()
-        for _ in range(self.substeps):
+        views = [r.physics for r in self.robots]
+        for j in range(self.substeps):
             for idx, torques in servos:
                 d.qfrc_applied[idx] = next(torques)
             mujoco.mj_step(m, d)
+            if j:                   # the sensors at t + j·h (mj_step's pre-step state)
+                for view in views:
+                    view.sample()
         for _, torques in servos:
             next(torques, None)                 # the period's end: targets, step count
         self._k += 1
         self._forward()
+        for view in views:                      # and at t + T: the mean of S samples
+            view.sample()
+            view.end_period()
         if not self.hall.welded and self.phase == CLOSE_PHASE:
             self._try_grasp()
 
