@@ -11,7 +11,7 @@ from oossim_ros.tools import prepare_run
 
 ROOT = Path(__file__).resolve().parents[1]
 # every block of the loop table and the recorder: setup.py, venv.sh and run_sim.sh list them
-NODES = [b.node for b in loop.BLOCKS] + ['recorder']
+NODES = [b.node for b in loop.BLOCKS + loop.SERVICER_BLOCKS] + ['recorder']
 
 
 def ros2_run_lookup(package: str, executable: str) -> Path:

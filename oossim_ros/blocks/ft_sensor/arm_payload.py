@@ -13,8 +13,7 @@ about S); the arm's wrench on the sensor is its opposite:
 with ν_S = (R_wsᵀ·v_S, R_wsᵀ·ω) and the spatial acceleration
 α_S = (R_wsᵀ·a_S − ω_s × v_s, R_wsᵀ·α) from the sensor's twist [v_S; ω] and classical
 acceleration [a_S; α] (world axes, as ``compensation.FtCompensation``).
-``compensate`` removes F_g only (why: docs/capture-facility-plan.md, "The servicer's FT
-compensation: gravity only"). Figures: docs/servicer.md#servicer-ft-compensation
+``compensate`` removes F_g only (why and figures: docs/servicer.md#servicer-ft-compensation).
 """
 
 from __future__ import annotations
