@@ -23,6 +23,7 @@ from oossim_ros.blocks.robot.arm.description import rpy_matrix
 from oossim_ros.blocks.servicer import capture as servicer_capture
 from oossim_ros.blocks.servicer.arm_step import facility_orbit
 from oossim_ros.blocks.servicer.hall import SERVICER_BASE
+from oossim_ros.blocks.servicer.hall_plant import ARM_PERIOD
 from oossim_ros.blocks.servicer.impedance import JointImpedance
 from oossim_ros.blocks.servicer.orbit import OrbitModel
 from oossim_ros.wire import topics as t
@@ -68,8 +69,10 @@ def start_state(params: dict, orbit: OrbitModel) -> tuple[np.ndarray, np.ndarray
 
 def orbit_reference(params: dict, duration: float, record_every: int = 10):
     """The same capture in orbit: (CaptureResult, series), the controller set as
-    servicer_arm is (camera, tracker, speeds, impedance), ``duration`` s at most."""
-    a, T = params['servicer_arm'], params['robot_plant']['control_period']
+    servicer_arm and the LWR's are (camera, tracker, speeds; impedance and damping at
+    ``ARM_PERIOD``), ``duration`` s at most."""
+    a, plant = params['servicer_arm'], params['robot_plant']
+    T = plant['control_period']
     scenario = servicer_capture.CaptureScenario(
         q_grasp=tuple(a['rest_joints']), after_capture=duration, max_time=duration,
         noise_position=a['camera_noise_position'], noise_angle=a['camera_noise_angle'],
@@ -78,14 +81,14 @@ def orbit_reference(params: dict, duration: float, record_every: int = 10):
     cp = servicer_capture.CaptureParameters(dt=T, approach_speed=a['approach_speed'],
                                             insert_speed=a['insert_speed'],
                                             tracker_alpha=a['tracker_alpha'],
-                                            relative_damping=tuple(a['relative_damping']))
+                                            relative_damping=tuple(plant['arm_relative_damping']))
     orbit = orbit_of(params)
     recorder = cap._Recorder()
     result = servicer_capture.run_capture(
         scenario, cp, orbit, record_every=record_every, simulator=recorder,
-        start=start_state(params, orbit),
-        impedance=JointImpedance(stiffness=np.asarray(a['joint_stiffness'], float),
-                                 damping_ratio=a['joint_damping_ratio']))
+        start=start_state(params, orbit), substeps=max(1, int(round(T / ARM_PERIOD))),
+        impedance=JointImpedance(stiffness=np.asarray(plant['arm_joint_stiffness'], float),
+                                 damping_ratio=plant['arm_joint_damping_ratio']))
     return result, recorder.sim.series()
 
 

@@ -215,6 +215,13 @@ HALL_SERVICER = (
        'in its sensor frame (the lever of its commands)', -5, 5, 'm'),
     _v('arm_initial_joints', [0.0, 0.7, 0.0, 1.7, 0.0, 1.0, 0.0, 0.04, 0.04], "hall: the LWR's "
        'initial joints A1..A7 (rad) and finger half-openings (m)', -10, 10),
+    # the LWR's own joint controller (at 1 kHz, on servicer_arm's targets)
+    _v('arm_joint_stiffness', [1000.0, 1000.0, 600.0, 600.0, 200.0, 100.0, 50.0],
+       "hall: the LWR's joint impedance stiffness K, A1..A7", 0.0, 1e5, 'N*m/rad'),
+    _d('arm_joint_damping_ratio', 0.7, "hall: the LWR's joint impedance damping ratio of every "
+       'mode of (M(q), K)', 0.0, 10.0),
+    _v('arm_relative_damping', [200.0, 20.0], "hall: after the grasp, the LWR's damping of the "
+       'relative twist of client and bus, linear (N*s/m) and angular (N*m*s/rad)', 0.0, 1e5),
 )
 CONTACT_ENABLED = _b('contact_enabled', True, 'place the contact object (a wall facing -x)')
 CONTACT_POSITION = _d('contact_position', 1.665, 'x of the contact object face (world)', -100,
@@ -350,17 +357,11 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
            "sensor frame (robot_plant's servicer_bus_com)", -5, 5, 'm'),
         _v('rest_joints', [0.0, 0.7, 0.0, 1.7, 0.0, 1.0, 0.0], "the IK's null-space rest "
            'posture (the nominal grasp)', -10, 10, 'rad'),
-        _v('joint_stiffness', [1000.0, 1000.0, 600.0, 600.0, 200.0, 100.0, 50.0],
-           'joint impedance stiffness K, A1..A7', 0.0, 1e5, 'N*m/rad'),
-        _d('joint_damping_ratio', 0.7, 'joint impedance damping ratio of every mode of '
-           '(M(q), K)', 0.0, 10.0),
         _d('approach_speed', 0.05, 'approach velocity limit of the gripper to the pre-grasp '
            'point', 1e-4, 1.0, 'm/s'),
         _d('insert_speed', 0.02, 'velocity limit from the pre-grasp point onto the handle',
            1e-4, 1.0, 'm/s'),
         _d('tracker_alpha', 0.05, "the pose tracker's alpha (alpha-beta filter)", 1e-4, 1.0),
-        _v('relative_damping', [200.0, 20.0], 'after the grasp: damping of the relative twist '
-           'of client and bus, linear (N*s/m) and angular (N*m*s/rad)', 0.0, 1e5),
         _d('camera_noise_position', 0.0, "camera: the client pose's position noise (sigma per "
            'axis)', 0.0, 1.0, 'm'),
         _d('camera_noise_angle', 0.0, "camera: the client pose's rotation noise (sigma per "

@@ -70,8 +70,8 @@ LAYOUTS: dict[str, tuple[str, ...]] = {
                                        *(f'qd{i}' for i in range(1, 8)),
                                        'finger_left', 'finger_right', 'finger_left_rate',
                                        'finger_right_rate', 'grasped'),
-    'oossim_interfaces/msg/ArmCommand': (*(f'tau{i}' for i in range(1, 8)),
-                                         'force_left', 'force_right', 'phase'),
+    'oossim_interfaces/msg/ArmCommand': (*(f'q_d{i}' for i in range(1, 8)),
+                                         'finger_left_target', 'finger_right_target', 'phase'),
 }
 
 

@@ -52,13 +52,20 @@ def _stepping(p: dict, depth: int) -> tuple:
 def hall_stepper(p: dict, sink: StepperSink):
     """The hall (scenario capture): both KR-120s in steady motion at their COM twists
     (``initial_twist``, ``servicer_initial_twist``), the arm at rest."""
-    from oossim_ros.blocks.servicer.hall_plant import HallPlant
+    from oossim_ros.blocks.servicer.capture import ArmTorques
+    from oossim_ros.blocks.servicer.hall_plant import HallPlant, arm_mount
     from oossim_ros.blocks.servicer.hall_stepper import HallStepper
+    from oossim_ros.blocks.servicer.impedance import JointImpedance
+    from oossim_ros.blocks.servicer.orbit import OrbitModel, ServicerArm
 
     client = ArmConfig.from_node(p)
     servicer = dataclasses.replace(client, initial_position=tuple(p['servicer_initial_position']),
                                    initial_orientation=tuple(p['servicer_initial_orientation']))
-    plant = HallPlant(client, servicer, p['arm_initial_joints'])
+    joints = ArmTorques(ServicerArm(OrbitModel(arm_mount=arm_mount(p['servicer_bus_com']))),
+                        JointImpedance(stiffness=np.asarray(p['arm_joint_stiffness'], float),
+                                       damping_ratio=p['arm_joint_damping_ratio']),
+                        p['arm_relative_damping'])
+    plant = HallPlant(client, servicer, p['arm_initial_joints'], joints=joints)
     coms = (np.asarray(p['mockup_com'], float), np.asarray(p['servicer_bus_com'], float))
     twists = (np.asarray(p['initial_twist'], float),
               np.asarray(p['servicer_initial_twist'], float))
@@ -66,5 +73,6 @@ def hall_stepper(p: dict, sink: StepperSink):
         _, quat = robot.tcp_pose()
         robot.set_velocity(com_to_sensor(twist, rotation.to_matrix(quat) @ com))
     depth = 0 if p['pipeline_depth'] < 0 else p['pipeline_depth']
-    initial = np.concatenate([*twists, np.zeros(10)])
+    # until servicer_arm's first command (realtime): hold the arm where it starts
+    initial = np.concatenate([*twists, p['arm_initial_joints'], [0.0]])
     return HallStepper(plant, *_stepping(p, depth), sink, initial, coms[1])

@@ -4,9 +4,11 @@ Per step k: the client's pose (``satellite/pose``: its rendered COM pose, the cl
 base frame = the world) and the servicer bus's (``servicer/satellite/pose``, in the
 servicer's base frame ``hall.SERVICER_BASE``) give the client in the bus frame,
 X_bc = X_wb⁻¹·X_wc; ``PoseCamera`` adds the camera's noise, latency and frame rate; the
-orbit's ``CaptureController`` (tracker, rate-limited approach, IK, joint impedance, the
-fingers) turns it and the arm's encoders (``servicer/arm/state``) into the torques of the
-next period (``servicer/arm/command``, with the phase: the plant grasps on ``close``).
+orbit's ``CaptureController`` plans on it and the arm's encoders (``servicer/arm/state``):
+tracker, rate-limited approach, IK, the fingers. Its targets q_d, s_d and the phase are the
+command of the next period (``servicer/arm/command``); the LWR's own joint controller in
+the plant turns them into torques (``capture.ArmTorques``), and the plant grasps on
+``close``.
 The kinematics are the facility's: the LWR base on the servicer's sensor
 (``hall.SENSOR_TO_BASE``), the bus COM ``bus_com`` in that sensor frame, the handle on the
 client mock-up (``hall.default_handle``) relative to its COM ``mockup_com``.
@@ -21,7 +23,6 @@ from oossim_ros.blocks.robot.arm.description import rpy_matrix
 from oossim_ros.blocks.servicer.capture import CaptureController, CaptureParameters, PoseCamera
 from oossim_ros.blocks.servicer.hall import SERVICER_BASE, default_handle
 from oossim_ros.blocks.servicer.hall_plant import arm_mount
-from oossim_ros.blocks.servicer.impedance import JointImpedance
 from oossim_ros.blocks.servicer.orbit import OrbitModel
 from oossim_ros.wire import topics as t
 
@@ -54,15 +55,12 @@ class ServicerArmStep:
         dt = p['control_period']
         self.params = CaptureParameters(dt=dt, approach_speed=p['approach_speed'],
                                         insert_speed=p['insert_speed'],
-                                        tracker_alpha=p['tracker_alpha'],
-                                        relative_damping=tuple(p['relative_damping']))
+                                        tracker_alpha=p['tracker_alpha'])
         latency = int(round(p['camera_latency'] / dt))
         frames = max(1, int(round(p['camera_period'] / dt)))
         self._camera_steps = (latency, frames)
         self.camera = PoseCamera(p['camera_noise_position'], p['camera_noise_angle'], latency,
                                  frames, p['seed'])
-        self.impedance = JointImpedance(stiffness=np.asarray(p['joint_stiffness'], float),
-                                        damping_ratio=p['joint_damping_ratio'])
         xyz, rpy = SERVICER_BASE
         self.servicer_base = pin.SE3(rpy_matrix(rpy), np.asarray(xyz, float))
         self.controller: CaptureController | None = None
@@ -73,15 +71,14 @@ class ServicerArmStep:
         if self.controller is None:          # q_d starts at the arm's first measured q
             latency, frames = self._camera_steps
             self.controller = CaptureController(
-                self.orbit, q, self.p['rest_joints'], self.params, impedance=self.impedance,
-                latency_steps=latency, frame_steps=frames)
+                self.orbit, q, self.p['rest_joints'], self.params, latency_steps=latency,
+                frame_steps=frames)
         ctl = self.controller
         if state[18] > 0.5 and ctl.phase != 'stabilise':
             ctl.on_grasped()
         bus = self.servicer_base * se3(v[BUS_POSE.name])
         client_in_bus = bus.actInv(se3(v[CLIENT_POSE.name]))
-        u = ctl.update(q, dq, s, ds, self.camera.measure(client_in_bus))
-        self.counters['phase'] = CaptureController.PHASES.index(ctl.phase)
-        self.counters['torque_saturated'] = self.counters.get('torque_saturated', 0) + \
-            int(ctl.impedance.saturated)
-        return {ARM_COMMAND: [*u.tolist(), float(CaptureController.PHASES.index(ctl.phase))]}
+        ctl.plan(q, dq, self.camera.measure(client_in_bus))
+        phase = CaptureController.PHASES.index(ctl.phase)
+        self.counters['phase'] = phase
+        return {ARM_COMMAND: [*ctl.q_d.tolist(), ctl.s_d, ctl.s_d, float(phase)]}

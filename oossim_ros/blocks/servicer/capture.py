@@ -175,11 +175,36 @@ class CaptureParameters:
     relative_damping: tuple[float, float] = (200.0, 50.0)   # N·s/m, N·m·s/rad on J·q̇
 
 
+class ArmTorques:
+    """The arm's joint controller: from the plan (q_d, finger target s_d, stabilising or
+    not) and the encoders, the 7 joint torques and 2 finger forces. Before the grasp the
+    joint impedance τ = K(q_d − q) − D(q)·q̇; after it τ = −(D(q) + Jᵀ·D_x·J)·q̇ (no
+    spring, the relative twist J·q̇ damped); the fingers' servo on s_d. On the facility it
+    is the LWR's own controller (in the plant, at its 1 kHz); in orbit the loop's."""
+
+    def __init__(self, arm: ServicerArm, impedance: JointImpedance | None = None,
+                 relative_damping=(200.0, 50.0), fingers: FingerServo | None = None):
+        self.arm = arm
+        self.impedance = JointImpedance() if impedance is None else impedance
+        self.fingers = FingerServo() if fingers is None else fingers
+        self.d_x = np.repeat(np.asarray(relative_damping, float), 3)
+
+    def __call__(self, q, dq, s, ds, q_d, s_d, stabilise: bool) -> np.ndarray:
+        if stabilise:
+            j = self.arm.jacobian(q, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            d_q = self.impedance.damping(self.arm.mass_matrix(q))
+            tau = self.impedance.limit(-(d_q @ dq + j.T @ (self.d_x * (j @ dq))))
+        else:
+            tau = self.impedance.torque(q, dq, q_d, self.arm.mass_matrix(q))
+        return np.concatenate([tau, self.fingers.force(s, ds, s_d)])
+
+
 class CaptureController:
     """Phases ``acquire`` → ``approach`` → ``insert`` → ``close`` → ``stabilise``.
 
-    ``update`` reads only what the servicer measures: the arm and finger encoders and the
-    camera's client pose (bus frame); it returns the arm torques and finger forces."""
+    ``plan`` reads only what the servicer measures: the arm and finger encoders and the
+    camera's client pose (bus frame); it moves the arm's targets ``q_d``, ``s_d``.
+    ``torques`` is the arm's controller (``ArmTorques``) on them; ``update`` both."""
 
     PHASES = ('acquire', 'approach', 'insert', 'close', 'stabilise')
 
@@ -192,8 +217,8 @@ class CaptureController:
         self.arm = ServicerArm(orbit)
         self.ik = DifferentialIk(self.arm, q_rest, damping=params.ik_damping,
                                  null_gain=params.null_gain)
-        self.impedance = JointImpedance() if impedance is None else impedance
-        self.fingers = FingerServo()
+        self.joints = ArmTorques(self.arm, impedance, self.params.relative_damping)
+        self.impedance = self.joints.impedance
         self.tracker = PoseTracker(params.dt, frame_steps * params.dt, params.tracker_alpha)
         self.latency = latency_steps * params.dt
         self.q_d = np.array(q_start, float)
@@ -220,24 +245,25 @@ class CaptureController:
         """The gripper reports the bar held: stabilise."""
         self._enter('stabilise')
 
-    def update(self, q, dq, s, ds, client_measured: pin.SE3 | None) -> np.ndarray:
+    def plan(self, q, dq, client_measured: pin.SE3 | None) -> None:
+        """One control period: the tracker, the phase logic, q_d and s_d."""
         p = self.params
         self.tracker.update(client_measured)
         if self.phase == 'stabilise':
             self.q_d = np.array(q, float)
-            j = self.arm.jacobian(q, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-            d_x = np.repeat(np.asarray(p.relative_damping, float), 3)
-            d_q = self.impedance.damping(self.arm.mass_matrix(q))
-            tau = self.impedance.limit(-(d_q @ dq + j.T @ (d_x * (j @ dq))))
-        else:
-            if self.tracker.pose is not None:
-                self._plan(q, dq)
-            tau = self.impedance.torque(q, dq, self.q_d, self.arm.mass_matrix(q))
+        elif self.tracker.pose is not None:
+            self._plan(q, dq)
         if self.phase in ('close', 'stabilise'):
             self.s_d = max(p.handle_width / 2, self.s_d - p.finger_speed * p.dt)
-        f = self.fingers.force(s, ds, self.s_d)
         self.time += p.dt
-        return np.concatenate([tau, f])
+
+    def torques(self, q, dq, s, ds) -> np.ndarray:
+        """The arm's controller on the present targets: 7 torques, 2 finger forces."""
+        return self.joints(q, dq, s, ds, self.q_d, self.s_d, self.phase == 'stabilise')
+
+    def update(self, q, dq, s, ds, client_measured: pin.SE3 | None) -> np.ndarray:
+        self.plan(q, dq, client_measured)
+        return self.torques(q, dq, s, ds)
 
     def _plan(self, q, dq) -> None:
         p = self.params
@@ -341,20 +367,22 @@ def run_capture(scenario: CaptureScenario = CaptureScenario(),
                 params: CaptureParameters = CaptureParameters(),
                 orbit: OrbitModel | None = None, record_every: int = 10,
                 simulator=OrbitSimulator, start=None,
-                impedance: JointImpedance | None = None) -> CaptureResult:
+                impedance: JointImpedance | None = None, substeps: int = 1) -> CaptureResult:
     """Simulate the capture; the loop, not the controller, decides physically whether the
     closing fingers catch the bar (true pose within 10 mm / 5° when they reach it).
     Momentum and the series are sampled every ``record_every`` steps. ``simulator``:
     ``OrbitSimulator`` or a factory of another world of its interface (same call).
     ``start``: (q0, v0) of a given start (the arm's q_d starts at its q; default
-    ``start_state``); ``scenario.q_grasp`` is the IK's rest posture."""
+    ``start_state``); ``scenario.q_grasp`` is the IK's rest posture. ``substeps``: the
+    arm's controller (``ArmTorques``) and the simulator run that many steps per control
+    period ``params.dt`` (the plan); ``record_every`` counts their steps."""
     orbit = OrbitModel() if orbit is None else orbit
     if start is None:
         q0, v0, q_start = start_state(orbit, scenario, params)
     else:
         q0, v0 = (np.asarray(x, float) for x in start)
         q_start = q0[orbit.arm_q]
-    sim = simulator(orbit, q0, v0, dt=params.dt)
+    sim = simulator(orbit, q0, v0, dt=params.dt / substeps)
     ctl = CaptureController(orbit, q_start, scenario.q_grasp, params, impedance=impedance,
                             latency_steps=scenario.latency_steps,
                             frame_steps=scenario.frame_steps)
@@ -376,9 +404,10 @@ def run_capture(scenario: CaptureScenario = CaptureScenario(),
     k = 0
     while sim.time < scenario.max_time:
         q, v = sim.q, sim.v
-        client_in_bus = orbit.bus_pose(q).actInv(orbit.client_pose(q))
-        u = ctl.update(q[orbit.arm_q], v[orbit.arm_v], q[orbit.finger_q], v[orbit.finger_v],
-                       camera.measure(client_in_bus))
+        if k % substeps == 0:
+            client_in_bus = orbit.bus_pose(q).actInv(orbit.client_pose(q))
+            ctl.plan(q[orbit.arm_q], v[orbit.arm_v], camera.measure(client_in_bus))
+        u = ctl.torques(q[orbit.arm_q], v[orbit.arm_v], q[orbit.finger_q], v[orbit.finger_v])
         tau_ratio = max(tau_ratio, float(np.max(np.abs(u[:7]) / tau_lim)))
         demand_ratio = max(demand_ratio, float(np.max(np.abs(ctl.impedance.demand) / tau_lim)))
         vel_ratio = max(vel_ratio, float(np.max(np.abs(v[orbit.arm_v]) / vel_lim)))

@@ -26,12 +26,15 @@ import pinocchio as pin
 from oossim_ros.blocks.robot.arm.description import ArmDescription, rpy_matrix
 from oossim_ros.blocks.robot.arm.plant import ArmPlant
 from oossim_ros.blocks.robot.plant import as_vector, mockup_payload
-from oossim_ros.blocks.servicer.capture import CaptureController
+from oossim_ros.blocks.servicer.capture import ArmTorques, CaptureController
 from oossim_ros.blocks.servicer.hall import SENSOR_TO_BASE, SERVICER_BASE, Hall
 from oossim_ros.blocks.servicer.mujoco_world import GraspGeometry
+from oossim_ros.blocks.servicer.orbit import OrbitModel, ServicerArm
 from oossim_ros.config.blocks import ArmConfig
 
 CLOSE_PHASE = CaptureController.PHASES.index('close')
+STABILISE_PHASE = CaptureController.PHASES.index('stabilise')
+ARM_PERIOD = 1e-3                   # s, the LWR's joint controller (at most one physics step)
 FINGER_MARGIN = 5e-4                 # m beyond the bar's half-width: the fingers are on it
 GRASP_REACH = (0.01, math.radians(5.0))   # m, rad: farther off, the fingers miss the bar
 
@@ -140,7 +143,7 @@ class HallPlant:
     feed-forward only); ``arm_joints``: the LWR's initial joints (+ 2 finger openings)."""
 
     def __init__(self, client: ArmConfig, servicer: ArmConfig, arm_joints,
-                 grasp: GraspGeometry = GraspGeometry()):
+                 grasp: GraspGeometry = GraspGeometry(), joints: ArmTorques | None = None):
         if client.backend != 'mujoco' or servicer.backend != 'mujoco':
             raise ValueError("parameter plant_backend: the hall is a MuJoCo world ('mujoco')")
         if servicer.substeps != client.substeps or servicer.control_period != client.control_period:
@@ -177,8 +180,12 @@ class HallPlant:
                                              [j.effort for j in h.orbit.arm.gripper.finger_joints()]])
         self._gravity = payload       # the LWR's own gravity compensation (its model on S)
         self.latency_periods = self.client.latency_periods
-        self.arm_command = np.zeros(9)
+        # the LWR's joint controller on the command's targets, every ARM_PERIOD
+        self.joints = ArmTorques(ServicerArm(OrbitModel())) if joints is None else joints
+        self._arm_every = max(1, int(round(ARM_PERIOD / self._h)))
+        self.targets = np.array(arm, float)            # q_d (7), s_d (2): hold the start
         self.phase = 0
+        self.arm_command = np.zeros(9)                 # the controller's torques, forces
         self.grasp_step: int | None = None
         self.grasp_misses = 0
         self._k = 0
@@ -186,10 +193,18 @@ class HallPlant:
 
     # --- inputs -----------------------------------------------------------------------------
     def command_arm(self, command) -> None:
-        """The arm's command for the next period: 7 joint torques, 2 finger forces, phase."""
-        c = as_vector('arm command', command, 10, 1e6)
-        self.arm_command = np.clip(c[:9], -self._torque_limit, self._torque_limit)
+        """The arm's command for the next period: q_d (7), finger targets (2), phase."""
+        c = as_vector('arm command', command, 10, 100.0)
+        self.targets = c[:9].copy()
         self.phase = int(round(c[9]))
+
+    def _arm_torques(self) -> None:
+        """The LWR's controller at the present state (``ArmTorques``)."""
+        h, d = self.hall, self.hall.data
+        s = d.qpos[h.fingers]
+        self.arm_command = self.joints(d.qpos[h.arm], d.qvel[h.arm], s, d.qvel[h.fingers],
+                                       self.targets[:7], self.targets[7], self.phase ==
+                                       STABILISE_PHASE)
 
     def set_external_wrench(self, wrench_world) -> None:
         """Scripted pushes are not applied in the hall."""
@@ -207,11 +222,13 @@ class HallPlant:
         """One period T of both robots and the arm (the robots' FIFOs give the targets)."""
         m, d = self.hall.model, self.hall.data
         servos = [(r.physics.idx, r.servo_substeps(*r.fifo.pop())) for r in self.robots]
-        self._actuate()
         views = [r.physics for r in self.robots]
         for j in range(self.substeps):
             for idx, torques in servos:
                 d.qfrc_applied[idx] = next(torques)
+            if j % self._arm_every == 0:
+                self._arm_torques()
+                self._actuate()
             mujoco.mj_step(m, d)
             if j:                   # the sensors at t + j·h (mj_step's pre-step state)
                 for view in views:
