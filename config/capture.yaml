@@ -43,6 +43,7 @@ servicer/satellite_dynamics:
     initial_twist: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 servicer/ft_sensor:
   ros__parameters:
+    arm_payload: true
     payload_mass: 0.0
     payload_com: [0.0, 0.0, 0.6]
     compensate_inertia: false

@@ -73,6 +73,35 @@ def test_static_sensors(hall):
     assert np.linalg.norm(weight[3:]) > 10.0 and np.linalg.norm(ours[3:]) > 1.0   # tilted
 
 
+def test_servicer_sensor_with_the_flange_moving(hall):
+    """Both KR-120s and the arm moving and accelerating (mj_inverse's forces of a random
+    q̇, q̈): the servicer's sensor equals ArmPayload.reaction_wrench of the arm on the
+    sensor frame's own motion (MuJoCo's reading on the massless mock-up body was off by
+    N·m here: the site sits on the LWR base)."""
+    import mujoco
+    from oossim_ros.blocks.servicer.hall_plant import HallRobot
+    rng = np.random.default_rng(4)
+    m, d = hall.model, hall.data
+    view = HallRobot(hall, 'servicer', ((0, 0, 0), (0, 0, 0)))      # world axes
+    pay = ArmPayload(hall.orbit.arm, hall.sensor_to_base)
+    joints = np.concatenate((hall.arm, hall.fingers))
+    worst = 0.0
+    for _ in range(3):
+        hall.set_joints(CLIENT_Q, SERVICER_Q + rng.uniform(-0.2, 0.2, 6),
+                        np.concatenate((rng.uniform(-1, 1, 7), [0.03, 0.03])))
+        d.qvel[:] = rng.uniform(-0.2, 0.2, m.nv)
+        d.qacc[:] = rng.uniform(-1.0, 1.0, m.nv)
+        mujoco.mj_inverse(m, d)
+        d.qfrc_applied[:] = d.qfrc_inverse
+        mujoco.mj_forward(m, d)
+        ours = pay.reaction_wrench(d.qpos[joints], d.qvel[joints], d.qacc[joints],
+                                   view.tcp_twist(), view.tcp_acceleration(),
+                                   view.sensor_pose()[1], m.opt.gravity)
+        worst = max(worst, rel(view.flange_wrench(), ours))
+    print(f'moving flange rel {worst:.1e}')
+    assert worst < 1e-9
+
+
 def test_gripper_at_bar(hall):
     hall.set_joints(FLANGE_DOWN, FLANGE_DOWN, np.concatenate((ARM_Q0, [0.03, 0.03])))
     q, err = hall.reach_handle(ARM_Q0)
