@@ -50,7 +50,11 @@ rm -rf "$venv/share/$pkg" "$venv/include/$pkg" "$site/$pkg" "$site/$pkg"-*.egg-i
 export CMAKE_PREFIX_PATH="$venv" AMENT_PREFIX_PATH="$venv"
 unset PYTHONPATH COLCON_PREFIX_PATH
 t0=$(date +%s%N)
+# RUNPATH VENV/lib on every installed library and extension: they find each other even in
+# a process whose LD_LIBRARY_PATH was set by another venv (a `ros2` CLI of its own runs a
+# node with the CLI's environment)
 { cmake -S "$src" -B "$work/build" -DCMAKE_INSTALL_PREFIX="$venv" \
+    -DCMAKE_INSTALL_RPATH="$venv/lib" \
     -DPython3_EXECUTABLE="$py" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release; } \
   >"$log" 2>&1 || fail "cmake configure"
 make -C "$work/build" -j2 >>"$log" 2>&1 || fail "make"

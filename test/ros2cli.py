@@ -43,6 +43,10 @@ def env_with_cli(base: dict[str, str], bin_dir: Path) -> dict[str, str]:
     """``base`` with the CLI's `ros2` on PATH and the project's venv (the package's
     prefix) on AMENT_PREFIX_PATH, as a user who sourced both would have."""
     env = dict(base)
+    # a user's shell: no library path or bootstrap guard of the test's interpreter (the
+    # node must find its venv's libraries under the CLI's environment: middleware/venv_libs)
+    for name in ('LD_LIBRARY_PATH', '_ROS_WHEELS_BOOTSTRAP_COMPLETE', '_OOSSIM_VENV_LIBS'):
+        env.pop(name, None)
     env['PATH'] = f"{bin_dir}{os.pathsep}{env.get('PATH', '')}"
     prefixes = [str(Path(sys.prefix)), str(VENV)]
     env['AMENT_PREFIX_PATH'] = os.pathsep.join(prefixes)

@@ -172,7 +172,7 @@ def node_parameters(bag: Any) -> tuple[dict[str, dict[str, Any]], list[str]]:
             except yaml.YAMLError:
                 continue
             if isinstance(doc, dict) and 'node' in doc:
-                stored[str(doc['node']).rsplit('/', 1)[-1]] = dict(doc.get('parameters') or {})
+                stored[_section(str(doc['node']))] = dict(doc.get('parameters') or {})
     if not stored:
         notes.append('no stored run parameters: node defaults assumed')
     for node, values in stored.items():
