@@ -20,10 +20,6 @@ GRAPH_STEPS = 600
 AFTER = 5.0                         # s simulated after the capture
 
 
-def _data(pure: dict, period_ns: int = 1_000_000) -> dict:
-    return {tp.name: (np.arange(len(v)) * period_ns, v) for tp, v in pure.items()}
-
-
 def test_the_capture_graph_computes_what_the_pure_loop_computes(run_sim):
     """Both chains, the hall plant and servicer_arm as 11 processes: every per-step topic of
     the bag (the servicer's under /servicer/) equal to loop.run_pure's, bit for bit."""
@@ -73,7 +69,8 @@ def test_the_facility_captures_the_tumbling_client(orbit, delay_ms):
     params = scenario_parameters('capture', [('delay_channel', 'delay_ms', delay_ms)])
     assert params['servicer/delay_channel']['delay_ms'] == delay_ms   # both chains
     steps = int((ref_result.capture_time + 1.0 + AFTER) * 1000)
-    data = _data(loop.run_pure(params, steps))
+    data = capture_run.from_pure(loop.run_pure(params, steps),
+                                 params['robot_plant']['control_period'])
     fig = capture_run.analyze(params, data, reference=True)
     ev, post = fig['capture'], fig['post_capture']
     print(f"delay {delay_ms} ms: capture {ev['time']:.3f} s (orbit "

@@ -130,10 +130,11 @@ def _wxyz(r: np.ndarray) -> np.ndarray:
     return np.array([w, x, y, z])
 
 
-def from_pure(out: dict) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """``loop.run_pure``'s output as {topic name: (stamps ns, values)} (T = 1 ms stamps
-    are the row numbers; pass the period to scale them)."""
-    return {tp.name: v for tp, v in out.items()}
+def from_pure(out: dict, period: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``loop.run_pure``'s output as {topic name: (stamps ns, values)}: row k is step k,
+    stamp k·T."""
+    period_ns = int(round(period * 1e9))
+    return {tp.name: (np.arange(len(v), dtype=np.int64) * period_ns, v) for tp, v in out.items()}
 
 
 def mujoco_momentum(orbit: OrbitModel, series: dict, samples) -> np.ndarray:

@@ -45,7 +45,7 @@ def case(name: str, after: float) -> dict:
     t0 = time.perf_counter()
     pure = loop.run_pure(params, steps)
     wall = time.perf_counter() - t0
-    data = {tp.name: (np.arange(len(v)) * 1_000_000, v) for tp, v in pure.items()}
+    data = capture_run.from_pure(pure, params['robot_plant']['control_period'])
     fig = capture_run.analyze(params, data)
     orbit = capture_run.orbit_of(params)
     series = capture_run.facility_series(data)

@@ -186,8 +186,7 @@ class HallPlant:
         self.targets = np.array(arm, float)            # q_d (7), s_d (2): hold the start
         self.phase = 0
         self.arm_command = np.zeros(9)                 # the controller's torques, forces
-        self.grasp_step: int | None = None
-        self.grasp_misses = 0
+        self.grasp_misses = 0                          # closures off the bar
         self._k = 0
         self._forward()
 
@@ -261,14 +260,11 @@ class HallPlant:
         half = self._grasp_geometry.width / 2
         if np.any(h.data.qpos[h.fingers] >= half + FINGER_MARGIN):
             return
-        pt, rt = h.site_pose(h.tcp_site)
-        ph, rh = h.site_pose(h.handle_site)
-        angle = float(np.linalg.norm(pin.log3(rt.T @ rh)))
-        if np.linalg.norm(pt - ph) > GRASP_REACH[0] or angle > GRASP_REACH[1]:
+        distance, angle = self.handle_error()
+        if distance > GRASP_REACH[0] or angle > GRASP_REACH[1]:
             self.grasp_misses += 1
             return
         h.close_weld()
-        self.grasp_step = self._k
 
     # --- outputs ----------------------------------------------------------------------------
     @property
@@ -280,6 +276,15 @@ class HallPlant:
         h, d = self.hall, self.hall.data
         return [*d.qpos[h.arm], *d.qvel[h.arm], *d.qpos[h.fingers], *d.qvel[h.fingers],
                 float(self.grasped)]
+
+    @property
+    def limit_events(self) -> dict[str, int]:
+        """Both robots' IK limit counts (``client:…``, ``servicer:…``: robot_plant's
+        diagnostics) and the closures that missed the bar."""
+        out = {f'{name}:{k}': n for name, r in zip(('client', 'servicer'), self.robots)
+               for k, n in r.limit_events.items()}
+        out['grasp_misses'] = self.grasp_misses
+        return out
 
     def handle_error(self) -> tuple[float, float]:
         """(m, rad) from the gripper frame to the handle frame, truth."""

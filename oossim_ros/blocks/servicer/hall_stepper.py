@@ -38,7 +38,6 @@ class HallStepper(PlantStepper):
         self.bus_com = np.asarray(bus_com, float)
         self._coms = (plant.client.payload.com, self.bus_com)
         super().__init__(plant, pushes, limits, config, sink, initial_command=initial)
-        self.contact = np.zeros(6)
 
     def _snapshot(self) -> None:
         poses = [r.tcp_pose() for r in self.plant.robots]
