@@ -1,14 +1,19 @@
+import re
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = 'oossim_ros'
+# the version is package.xml's (one place; oossim_ros.__version__ reads the installed one)
+VERSION = re.search(r'<version>([^<]+)</version>',
+                    (Path(__file__).parent / 'package.xml').read_text()).group(1)
 NODES = ['ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa', 'robot_plant', 'recorder',
          'servicer_arm']
 
 setup(
     name=PACKAGE,
-    version='0.1.0',
+    version=VERSION,
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
@@ -23,8 +28,8 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [f'{n} = {PACKAGE}.ros.{n}:main' for n in NODES] + [
-            f'composed = {PACKAGE}.ros.composed:main',
+        'console_scripts': [f'{n} = {PACKAGE}.ros.entry:{n}' for n in NODES] + [
+            f'composed = {PACKAGE}.ros.entry:composed',
             f'analyze = {PACKAGE}.tools.analyze:main',
             f'oossim-analyze = {PACKAGE}.tools.analyze:main'],
     },

@@ -1,3 +1,20 @@
 """oossim_ros: a ROS 2 node graph simulating the DLR OOS-SIM on-orbit-servicing facility."""
 
-__version__ = '0.1.0'
+from importlib import metadata as _metadata
+from pathlib import Path as _Path
+import re as _re
+
+
+def _version() -> str:
+    """The installed distribution's version (setup.py takes it from package.xml), else
+    package.xml's beside the source tree."""
+    try:
+        return _metadata.version('oossim_ros')
+    except _metadata.PackageNotFoundError:
+        xml = _Path(__file__).resolve().parents[1] / 'package.xml'
+        found = _re.search(r'<version>([^<]+)</version>', xml.read_text()) if xml.is_file() \
+            else None
+        return found.group(1) if found else 'unknown'
+
+
+__version__ = _version()

@@ -82,7 +82,7 @@ def test_delay_line_outputs_input_mu_steps_earlier():
 
 
 def test_passivity_zero_delay_is_transparent():
-    pc = PassivityController(T, 'standard')
+    pc = PassivityController.from_params(control_period=T, pc_mode='standard')
     rng = np.random.default_rng(1)
     for _ in range(100):
         f, v = rng.normal(size=6), rng.normal(size=6)
@@ -92,7 +92,7 @@ def test_passivity_zero_delay_is_transparent():
 
 
 def test_standard_pc_dissipates_exactly_the_active_energy():
-    pc = PassivityController(T, 'standard', beta_max=1e6)
+    pc = PassivityController.from_params(control_period=T, pc_mode='standard', beta_max=1e6)
     f = np.array([10.0, 0, 0, 0, 0, 0])
     v1 = np.array([0.1, 0, 0, 0, 0, 0])
     out = pc.step(f, v1, np.zeros(6))   # W = T·F·(0 − 0.1) = −1e-3 J
@@ -107,7 +107,7 @@ def test_standard_pc_dissipates_exactly_the_active_energy():
 
 
 def test_pc_saturation_is_counted():
-    pc = PassivityController(T, 'standard', beta_max=1e-6)
+    pc = PassivityController.from_params(control_period=T, pc_mode='standard', beta_max=1e-6)
     out = pc.step(np.array([1.0, 0, 0, 0, 0, 0]), np.array([1.0, 0, 0, 0, 0, 0]), np.zeros(6))
     assert out.saturated and pc.saturations == 1 and out.passivity < 0
 
@@ -123,7 +123,8 @@ def delayed_contact(pc_mode: str, delay_ms: float, k_wall=2e4, duration=3.0,
     sat = RigidBody(m, np.eye(3), [0, 0, 0], [1, 0, 0, 0], [0.05, 0, 0, 0, 0, 0])
     line = DelayLine(delay_samples(delay_ms * 1e-3, T_))
     lag = DelayLine(lag_samples)
-    pc = PassivityController(T_, pc_mode, beta_max=10.0, observer=observer)
+    pc = PassivityController.from_params(control_period=T_, pc_mode=pc_mode, beta_max=10.0,
+                                         observer=observer)
     x, wall, a = 0.0, 0.01, T_ / (tau + T_)
     v_m = np.array([0.05, 0, 0, 0, 0, 0])
     for _ in range(lag_samples):
@@ -178,8 +179,9 @@ def test_channel_correction_is_rate_limited_and_ignores_sensor_noise():
     left (‖F‖ < channel_force_min, directions at random) it ramps out at the same rate
     and stays 0: noise is never damped."""
     rate = 2.0
-    pc = PassivityController(T, 'standard', beta_max=10.0, observer='channel',
-                             plant_lag_periods=3, correction_rate=rate, channel_force_min=2.0)
+    pc = PassivityController.from_params(control_period=T, pc_mode='standard', beta_max=10.0,
+                                         observer='channel', plant_lag_periods=3,
+                                         correction_rate=rate, channel_force_min=2.0)
     v1 = np.array([0.1, 0, 0, 0, 0, 0])
     rng = np.random.default_rng(0)
     prev, steps, peak = np.zeros(6), [], 0.0
@@ -202,8 +204,9 @@ def test_channel_correction_is_rate_limited_and_ignores_sensor_noise():
 
 def test_channel_correction_rates_are_per_part():
     """A torque-only deficit ramps the angular correction at correction_angular_rate."""
-    pc = PassivityController(T, 'standard', beta_max=10.0, observer='channel',
-                             correction_rate=2.0, correction_angular_rate=0.2)
+    pc = PassivityController.from_params(control_period=T, pc_mode='standard', beta_max=10.0,
+                                         observer='channel', correction_rate=2.0,
+                                         correction_angular_rate=0.2)
     v1 = np.array([0, 0, 0, 0, 0, 0.1])
     tau = np.array([0, 0, 0, 0, 0, 5.0])
     for k in range(1, 51):
@@ -218,7 +221,9 @@ def test_ft_compensation_removes_static_payload():
     R = rotation.to_matrix(rotation.exp(np.array([0.3, -0.2, 0.5])))
     f_s = R.T @ (m * g)                 # the mock-up's weight pulling on the sensor
     tau_s = np.cross(r, f_s)
-    comp = FtCompensation(m, r, np.eye(3), g)
+    comp = FtCompensation.from_params(payload_mass=m, payload_com=r,
+                                      payload_inertia=np.eye(3).ravel(), gravity=g,
+                                      noise_force_std=0.0, noise_torque_std=0.0)
     np.testing.assert_allclose(comp.contact_wrench(np.concatenate((f_s, tau_s)), R),
                                np.zeros(6), atol=1e-9)
     # a contact force of 50 N along x applied at the COM appears as is
@@ -231,7 +236,9 @@ def test_ft_compensation_removes_inertial_load_of_a_spinning_payload():
     """Payload rotating about z and accelerating: the flange carries exactly its
     Newton–Euler load, which the compensation must remove (no contact)."""
     m, r, I = 50.0, np.array([0.1, 0.0, -0.3]), np.diag([2.0, 3.0, 4.0])
-    comp = FtCompensation(m, r, I, [0, 0, -9.81])
+    comp = FtCompensation.from_params(payload_mass=m, payload_com=r, payload_inertia=np.ravel(I),
+                                      gravity=[0, 0, -9.81], noise_force_std=0.0,
+                                      noise_torque_std=0.0)
     g = np.array([0, 0, -9.81])
     w, alpha, a_s = np.array([0.1, 0, 0.5]), np.array([0, 0.3, 2.0]), np.array([1.0, 0, 0])
     a_c = a_s + np.cross(alpha, r) + np.cross(w, np.cross(w, r))
@@ -244,8 +251,10 @@ def test_ft_compensation_removes_inertial_load_of_a_spinning_payload():
 
 
 def test_ft_noise_is_seeded():
-    a = FtCompensation(1, [0, 0, 0], np.eye(3), [0, 0, 0], True, 0.5, 0.05, seed=7)
-    b = FtCompensation(1, [0, 0, 0], np.eye(3), [0, 0, 0], True, 0.5, 0.05, seed=7)
+    a = FtCompensation.from_params(payload_mass=1, payload_com=[0, 0, 0], gravity=[0, 0, 0],
+                                   noise_force_std=0.5, noise_torque_std=0.05, seed=7)
+    b = FtCompensation.from_params(payload_mass=1, payload_com=[0, 0, 0], gravity=[0, 0, 0],
+                                   noise_force_std=0.5, noise_torque_std=0.05, seed=7)
     samples = [a.contact_wrench(np.zeros(6), np.eye(3)) for _ in range(2000)]
     np.testing.assert_array_equal(samples[-1], [b.contact_wrench(np.zeros(6), np.eye(3))
                                                 for _ in range(2000)][-1])
@@ -301,7 +310,7 @@ def test_quaternion_from_matrix_round_trip():
 def test_push_schedule_delivers_the_exact_impulse(profile, period):
     from oossim_ros.blocks.robot.pushes import PushSchedule
     s = PushSchedule([0.0123, 0.017, 0.0, 30.0, 0, 0, 0, -2.0], profile)
-    total = sum(s.mean_over(k * period, period) * period for k in range(int(0.1 / period)))
+    total = sum(np.array(s.mean_over(k * period, period)) * period for k in range(int(0.1 / period)))
     expected = np.array([0, 30.0, 0, 0, 0, -2.0]) * 0.017 * (1 if profile == 'constant'
                                                              else 2 / np.pi)
     np.testing.assert_allclose(total, expected, rtol=1e-12, atol=1e-15)
@@ -354,7 +363,9 @@ def test_protective_stop_ramps_to_rest_with_bounded_deceleration():
 
 def test_payload_load_is_what_compensation_maps_to_zero():
     m, r, I = 50.0, np.array([0.1, 0.0, -0.3]), np.diag([2.0, 3.0, 4.0])
-    comp = FtCompensation(m, r, I, [0, 0, -9.81])
+    comp = FtCompensation.from_params(payload_mass=m, payload_com=r, payload_inertia=np.ravel(I),
+                                      gravity=[0, 0, -9.81], noise_force_std=0.0,
+                                      noise_torque_std=0.0)
     R = rotation.to_matrix(rotation.exp(np.array([0.2, -0.1, 0.4])))
     twist, accel = np.array([0.1, 0, 0, 0.1, -0.2, 0.5]), np.array([1.0, 0.3, 0, 0, 0.3, 2.0])
     np.testing.assert_allclose(comp.contact_wrench(comp.payload_load(R, twist, accel), R, twist,

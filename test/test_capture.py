@@ -14,6 +14,7 @@ from oossim_ros.analysis import capture_run
 from oossim_ros.config.run_config import WILDCARD
 from oossim_ros.tools.loop_ceiling import scenario_parameters
 from oossim_ros.wire import cdr, topics
+from oossim_ros.runner.pure_loop import run_pure
 from bag_io import per_step, read_topics
 
 GRAPH_STEPS = 600
@@ -22,12 +23,12 @@ AFTER = 5.0                         # s simulated after the capture
 
 def test_the_capture_graph_computes_what_the_pure_loop_computes(run_sim):
     """Both chains, the hall plant and servicer_arm as 11 processes: every per-step topic of
-    the bag (the servicer's under /servicer/) equal to loop.run_pure's, bit for bit."""
+    the bag (the servicer's under /servicer/) equal to runner.pure_loop.run_pure's, bit for bit."""
     r = run_sim('--scenario', 'capture', '--duration', str(GRAPH_STEPS / 1000), '--seed', '2',
                 name='capture', timeout=300)
     assert r.returncode == 0, r.stderr
     params = scenario_parameters('capture', [(WILDCARD, 'seed', 2)])
-    pure = loop.run_pure(params, GRAPH_STEPS)
+    pure = run_pure(params, GRAPH_STEPS)
     data = read_topics(r.bag)
     names = {tp.name for tp in pure}
     assert {'servicer/arm/state', 'servicer/arm/command', 'servicer/ft_sensor/wrench',
@@ -69,7 +70,7 @@ def test_the_facility_captures_the_tumbling_client(orbit, delay_ms):
     params = scenario_parameters('capture', [('delay_channel', 'delay_ms', delay_ms)])
     assert params['servicer/delay_channel']['delay_ms'] == delay_ms   # both chains
     steps = int((ref_result.capture_time + 1.0 + AFTER) * 1000)
-    data = capture_run.from_pure(loop.run_pure(params, steps),
+    data = capture_run.from_pure(run_pure(params, steps),
                                  params['robot_plant']['control_period'])
     fig = capture_run.analyze(params, data, reference=True)
     ev, post = fig['capture'], fig['post_capture']

@@ -246,7 +246,10 @@ def test_push_measured_exactly_after_inertial_compensation():
     from oossim_ros.blocks import rotation
     from oossim_ros.blocks.ft_sensor.compensation import FtCompensation
     plant = CarrierPlant.from_params(contact_enabled=False)
-    comp = FtCompensation(100.0, [0, 0, -0.3], np.eye(3) * 6.0, [0, 0, -9.81])
+    comp = FtCompensation.from_params(payload_mass=100.0, payload_com=[0, 0, -0.3],
+                                      payload_inertia=(np.eye(3) * 6.0).ravel(),
+                                      gravity=[0, 0, -9.81], noise_force_std=0.0,
+                                      noise_torque_std=0.0)
     cmd = np.zeros(6)
     for k in range(150):
         plant.set_external_wrench([20.0, 0, 0, 0, 0, 0])

@@ -181,7 +181,10 @@ def test_tare_removes_bias_keeps_payload_load():
     bias = np.array([3.0, -2.0, 5.0, 0.3, -0.2, 0.1])
     sigma = np.array([0.5] * 3 + [0.05] * 3)
     n = 400
-    comp = FtCompensation(mass, com, np.eye(3) * 0.5, g, inertial=False)
+    comp = FtCompensation.from_params(payload_mass=mass, payload_com=com,
+                                      payload_inertia=(np.eye(3) * 0.5).ravel(), gravity=g,
+                                      compensate_inertia=False, noise_force_std=0.0,
+                                      noise_torque_std=0.0)
     m = sensor(1e-3, bias=bias, noise_force_std=0.5, noise_torque_std=0.05, seed=7)
 
     before = np.mean([m.measure(load) for _ in range(200)], axis=0)
@@ -212,7 +215,10 @@ def test_tare_exact_without_noise_and_naive_tare_removes_the_weight():
     R = np.eye(3)
     load = resting_payload_load(mass, com, R, g)
     bias = np.array([1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
-    comp = FtCompensation(mass, com, np.eye(3), g, inertial=False)
+    comp = FtCompensation.from_params(payload_mass=mass, payload_com=com, gravity=g,
+                                      payload_inertia=np.eye(3).ravel(),
+                                      compensate_inertia=False, noise_force_std=0.0,
+                                      noise_torque_std=0.0)
     m = sensor(2e-3, bias=bias, cutoff_hz=30.0)
     for _ in range(100):
         m.measure(load)

@@ -6,6 +6,7 @@ import yaml
 
 from oossim_ros import loop
 from oossim_ros.wire import topics
+from oossim_ros.runner.pure_loop import run_pure
 from bag_io import mcap_metadata, per_step, read_topics, stamp_ns
 
 PER_STEP = ['/' + t.name.lstrip('/') for t in loop.PER_STEP]
@@ -100,14 +101,14 @@ def test_every_node_final_diagnostics_reach_the_bag(contact_run):
 
 
 def test_the_graph_computes_exactly_what_the_pure_loop_computes(contact_run):
-    """loop.run_pure (the blocks' steps in one Python loop, no ROS) and the node graph of
+    """runner.pure_loop.run_pure (the blocks' steps in one Python loop, no ROS) and the node graph of
     the same scenario and seed: every per-step topic's fields bit-identical."""
     from oossim_ros.config.run_config import WILDCARD
     from oossim_ros.tools.loop_ceiling import scenario_parameters
     from oossim_ros.wire import cdr
     params = scenario_parameters('contact', [(WILDCARD, 'seed', 3),
                                              ('robot_plant', 'duration', STEPS / 1000)])
-    pure = loop.run_pure(params)
+    pure = run_pure(params)
     data = read_topics(contact_run.bag)
     assert set(pure) == set(loop.PER_STEP) - {topics.CLOCK}
     for topic, fields in pure.items():

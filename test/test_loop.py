@@ -4,6 +4,7 @@ block, the conditional ports, and the lists derived from it."""
 from oossim_ros import loop
 from oossim_ros.config.schema import NODE_PARAMETERS
 from oossim_ros.wire import topics as t
+from oossim_ros.runner.pure_loop import run_pure
 
 
 def _resolved_ports(servicer):
@@ -87,7 +88,7 @@ def test_derived_topic_lists():
 
 def test_the_pure_loop_is_the_same_at_every_pipeline_depth_and_feels_the_contact():
     from oossim_ros.tools.loop_ceiling import scenario_parameters
-    runs = [loop.run_pure(scenario_parameters('contact', [('robot_plant', 'pipeline_depth', d)]),
+    runs = [run_pure(scenario_parameters('contact', [('robot_plant', 'pipeline_depth', d)]),
                           400) for d in (0, -1)]
     assert set(runs[0]) == set(runs[1]) == set(loop.PER_STEP) - {t.CLOCK}
     for topic in runs[0]:
@@ -99,7 +100,7 @@ def test_the_pure_loop_is_the_same_at_every_pipeline_depth_and_feels_the_contact
 
 def test_the_pure_loop_runs_the_measurement_path():
     from oossim_ros.tools.loop_ceiling import scenario_parameters
-    out = loop.run_pure(scenario_parameters('contact', [
+    out = run_pure(scenario_parameters('contact', [
         ('delay_channel', 'measurement_path', True),
         ('delay_channel', 'measurement_delay_ms', 5.0)]), 300)
     delayed, direct = out[t.DELAY_WRENCH], out[t.FT_WRENCH]

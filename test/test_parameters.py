@@ -170,7 +170,9 @@ def test_prepare_run_errors_are_run_sim_errors(tmp_path, capsys):
 def _block_configs():
     from oossim_ros.config import blocks
     return {'arm_plant': blocks.ArmConfig, 'carrier_plant': blocks.CarrierConfig,
-            'ft_sensor_model': blocks.FtSensorConfig, 'delay_model': blocks.DelayConfig}
+            'ft_sensor_model': blocks.FtSensorConfig, 'delay_model': blocks.DelayConfig,
+            'ft_compensation': blocks.FtCompensationConfig,
+            'passivity': blocks.PassivityConfig}
 
 
 # block parameter -> the node parameter it is (same quantity, another name)

@@ -89,7 +89,7 @@ def test_infeasible_saturates_at_beta_max():
 
 def test_controller_dissipates_exactly_the_deficit():
     rng = np.random.default_rng(2)
-    pc = PassivityController(T, 'optimal', beta_max=1e3)
+    pc = PassivityController.from_params(control_period=T, pc_mode='optimal', beta_max=1e3)
     active = 0
     for _ in range(3000):
         f, v1 = rng.normal(size=6) * 20, rng.normal(size=6)
@@ -109,7 +109,7 @@ def test_controller_dissipates_exactly_the_deficit():
 
 
 def test_optimal_saturation_is_counted():
-    pc = PassivityController(T, 'optimal', beta_max=1e-6)
+    pc = PassivityController.from_params(control_period=T, pc_mode='optimal', beta_max=1e-6)
     out = pc.step(np.array([1.0, 2.0, 0, 0, 0, 0]), np.ones(6), np.zeros(6))
     assert out.saturated and pc.saturations == 1 and out.passivity < 0
     np.testing.assert_array_equal(out.beta, [1e-6, 1e-6, 0, 0, 0, 0])
@@ -118,7 +118,7 @@ def test_optimal_saturation_is_counted():
 def test_standard_mode_unchanged():
     """Bit-exact against the documented scalar rule."""
     rng = np.random.default_rng(3)
-    pc = PassivityController(T, 'standard', beta_max=0.05)
+    pc = PassivityController.from_params(control_period=T, pc_mode='standard', beta_max=0.05)
     W = Ed = 0.0
     sats = 0
     for _ in range(3000):
@@ -149,7 +149,8 @@ def delayed_contact(mode: str, six_d: bool, beta_max: float, force_epsilon: floa
     sat = RigidBody(m, np.diag([6.0, 6.0, 6.0]), [0, 0, 0], [1, 0, 0, 0],
                     [v0, 0, 0, 0, 0, 0])
     line = DelayLine(delay_samples(delay_ms * 1e-3, T))
-    pc = PassivityController(T, mode, beta_max, force_epsilon)
+    pc = PassivityController.from_params(control_period=T, pc_mode=mode, beta_max=beta_max,
+                                         force_epsilon=force_epsilon)
     n = np.array([1.0, 0.6, -0.4]) / np.linalg.norm([1.0, 0.6, -0.4]) if six_d \
         else np.array([1.0, 0, 0])
     r_c = np.array([0.0, 0.15, 0.1]) if six_d else np.zeros(3)
@@ -204,7 +205,7 @@ def test_delayed_contact(six_d):
 
 def test_optimal_step_timing():
     rng = np.random.default_rng(4)
-    pc = PassivityController(T, 'optimal', beta_max=10.0)
+    pc = PassivityController.from_params(control_period=T, pc_mode='optimal', beta_max=10.0)
     data = [(rng.normal(size=6) * 20, rng.normal(size=6), rng.normal(size=6))
             for _ in range(2000)]
     best = np.inf
@@ -231,7 +232,7 @@ def test_mode_switch_is_bumpless_and_starts_passive():
     switch makes fades out), and the switch on writes off the deficit left while off."""
     from oossim_ros.blocks.passivity.controller import PassivityController
     T, n = 1e-3, 800
-    pc = PassivityController(T, 'standard', beta_max=1.0)
+    pc = PassivityController.from_params(control_period=T, pc_mode='standard', beta_max=1.0)
     t = np.arange(n) * T
     force = np.zeros((n, 6))
     force[:, 0] = -200 * np.sin(np.pi * t / (n * T))             # one push, 0.8 s

@@ -1,7 +1,7 @@
 """A capture run of the graph (scenario capture): its series, its orbit reference, its figures.
 
 Pure (numpy + Pinocchio + MuJoCo, no ROS imports). ``facility_series`` maps the per-step
-topics (a bag's, or ``loop.run_pure``'s) to the series of ``analysis.capture``, in the
+topics (a bag's, or ``runner.pure_loop.run_pure``'s) to the series of ``analysis.capture``, in the
 hall's world frame: the client is the rendered ``satellite/*`` (its base frame is the
 world), the bus the rendered ``servicer/satellite/*`` moved by the servicer's base
 placement (``hall.SERVICER_BASE``), the arm ``servicer/arm/state``, the grasp wrench the
@@ -131,7 +131,7 @@ def _wxyz(r: np.ndarray) -> np.ndarray:
 
 
 def from_pure(out: dict, period: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """``loop.run_pure``'s output as {topic name: (stamps ns, values)}: row k is step k,
+    """``runner.pure_loop.run_pure``'s output as {topic name: (stamps ns, values)}: row k is step k,
     stamp k·T."""
     period_ns = int(round(period * 1e9))
     return {tp.name: (np.arange(len(v), dtype=np.int64) * period_ns, v) for tp, v in out.items()}

@@ -17,7 +17,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from oossim_ros.config.schema import (ARM_PLANT, CARRIER_PLANT, DELAY_MODEL, DELAY_PATH,
-                                      FT_SENSOR_MODEL, ParameterError, Spec)
+                                      FT_COMPENSATION, FT_SENSOR_MODEL, PASSIVITY,
+                                      ParameterError, Spec)
 
 MAX_CUTOFF_TIMES_PERIOD = 0.45
 """cutoff_hz · T allowed at most (Nyquist is 0.5)."""
@@ -227,6 +228,44 @@ class FtSensorConfig(BlockConfig):
             **{k: [p[k]] * 3 for k in ('range_force', 'range_torque', 'resolution_force',
                                        'resolution_torque')},
             output_decimation=p['output_decimation'])
+
+
+@_config_of(FT_COMPENSATION)
+class FtCompensationConfig(BlockConfig):
+    """FtCompensation's parameters (schema.FT_COMPENSATION): the known payload, gravity and
+    the measurement noise the emulator adds."""
+
+    payload_mass: float
+    payload_com: Vector
+    payload_inertia: Vector
+    gravity: Vector
+    compensate_inertia: bool
+    noise_force_std: float
+    noise_torque_std: float
+    seed: int
+
+    @classmethod
+    def from_node(cls, p: Mapping[str, Any]) -> FtCompensationConfig:
+        return cls.from_values({s.name: p[s.name] for s in cls.SPECS})
+
+
+@_config_of(PASSIVITY)
+class PassivityConfig(BlockConfig):
+    """PassivityController's parameters (schema.PASSIVITY)."""
+
+    control_period: float
+    pc_mode: str
+    beta_max: float
+    force_epsilon: float
+    observer: str
+    plant_lag_periods: int
+    correction_rate: float
+    channel_force_min: float
+    correction_angular_rate: float
+
+    @classmethod
+    def from_node(cls, p: Mapping[str, Any]) -> PassivityConfig:
+        return cls.from_values({s.name: p[s.name] for s in cls.SPECS})
 
 
 @_config_of(DELAY_MODEL)

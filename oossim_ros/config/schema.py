@@ -233,17 +233,43 @@ SERVO_KD_LIN = _d('servo_kd_lin', 4e4, 'translational servo damping', 0.0, 1e9, 
 SERVO_KP_ROT = _d('servo_kp_rot', 6e5, 'rotational servo stiffness', 1.0, 1e10, 'N*m/rad')
 SERVO_KD_ROT = _d('servo_kd_rot', 8e3, 'rotational servo damping', 0.0, 1e9, 'N*m*s/rad')
 
+PAYLOAD_MASS = _d('payload_mass', 100.0, 'known mock-up mass removed from the raw wrench', 0,
+                  1e4, 'kg')
+PAYLOAD_COM = _v('payload_com', [0.0, 0.0, -0.3], 'known mock-up centre of mass in the sensor '
+                 'frame', -5, 5, 'm')
+PAYLOAD_INERTIA = _v('payload_inertia', [6.0, 0, 0, 0, 6.0, 0, 0, 0, 6.0],
+                     'known mock-up inertia about its COM, sensor frame, row-major 3x3', -1e5,
+                     1e5, 'kg*m^2')
+COMPENSATE_INERTIA = _b('compensate_inertia', True, "remove the payload's inertial load (from "
+                        "the sensor frame's measured motion)")
+PC_MODE = live(_s('pc_mode', 'standard', 'passivity controller: off (observer only), standard '
+                  '(scalar damper) or optimal (per-axis damping closest to the undelayed '
+                  'twist); a switch during a run is bumpless (see switch_fade)',
+                  ['off', 'standard', 'optimal']))
+SWITCH_FADE = _d('switch_fade', 0.2, 'a pc_mode switch during a run: the command continues the '
+                 'last correction and the difference fades out over this time; switched on, '
+                 'the deficit left while off is written off', 0, 10, 's')
+BETA_MAX = _d('beta_max', 1.0, 'saturation of the damping beta', 0, 1e6, 'm/(N*s)')
+FORCE_EPSILON = _d('force_epsilon', 1e-3, 'below this |F| no damping is applied (energy kept '
+                   'pending)', 0, 1e3, 'N')
+OBSERVER = _s('observer', 'channel', 'what the controller keeps passive: delay (the delay port, '
+              'commanded twists) or channel (also the robot: measured mock-up twist)',
+              ['delay', 'channel'])
+PLANT_LAG_PERIODS = _i('plant_lag_periods', 5, 'channel observer: cycles before the damping '
+                       'shows in the measured twist (that much dissipation is counted in '
+                       'flight)', 0, 1000)
+CORRECTION_RATE = _d('correction_rate', 2.0, 'channel observer: largest change of the linear '
+                     'part of its correction per second', 1e-6, 1e6, 'm/s^2')
+CORRECTION_ANGULAR_RATE = _d('correction_angular_rate', 0.2, 'channel observer: largest change '
+                             'of the angular part of its correction per second', 1e-6, 1e6,
+                             'rad/s^2')
+CHANNEL_FORCE_MIN = _d('channel_force_min', 2.0, 'channel observer: it damps only while |F| is '
+                       'at least this (above the sensor noise)', 0, 1e4, 'N')
+
 NODE_PARAMETERS: dict[str, list[Spec]] = {
     'ft_sensor': [
         *GRAPH, GRAVITY, DIAG_PERIOD, INPUT_DEPTH,
-        _d('payload_mass', 100.0, 'known mock-up mass removed from the raw wrench', 0, 1e4, 'kg'),
-        _v('payload_com', [0.0, 0.0, -0.3], 'known mock-up centre of mass in the sensor frame',
-           -5, 5, 'm'),
-        _v('payload_inertia', [6.0, 0, 0, 0, 6.0, 0, 0, 0, 6.0],
-           'known mock-up inertia about its COM, sensor frame, row-major 3x3', -1e5, 1e5,
-           'kg*m^2'),
-        _b('compensate_inertia', True,
-           "remove the payload's inertial load (from the sensor frame's measured motion)"),
+        PAYLOAD_MASS, PAYLOAD_COM, PAYLOAD_INERTIA, COMPENSATE_INERTIA,
         _b('arm_payload', False, "the servicer's sensor (scenario capture): also remove the "
            "carried LWR's gravity wrench F_g(q) at its measured joints (arm/state); its "
            'inertial reaction stays: the admittance renders the bus alone'),
@@ -279,29 +305,10 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
     ],
     'tdpa': [
         *GRAPH, DIAG_PERIOD, INPUT_DEPTH,
-        live(_s('pc_mode', 'standard', 'passivity controller: off (observer only), standard '
-                '(scalar damper) or optimal (per-axis damping closest to the undelayed twist); '
-                'a switch during a run is bumpless (see switch_fade)',
-                ['off', 'standard', 'optimal'])),
-        _d('switch_fade', 0.2, 'a pc_mode switch during a run: the command continues the last '
-           'correction and the difference fades out over this time; switched on, the '
-           'deficit left while off is written off', 0, 10, 's'),
-        _d('beta_max', 1.0, 'saturation of the damping beta', 0, 1e6, 'm/(N*s)'),
-        _d('force_epsilon', 1e-3, 'below this |F| no damping is applied (energy kept pending)',
-           0, 1e3, 'N'),
-        _s('observer', 'channel', 'what the controller keeps passive: delay (the delay port, '
-           'commanded twists) or channel (also the robot: measured mock-up twist)',
-           ['delay', 'channel']),
+        PC_MODE, SWITCH_FADE, BETA_MAX, FORCE_EPSILON, OBSERVER,
         _v('mockup_com', [0.0, 0.0, -0.3], 'mock-up centre of mass in the sensor frame (to '
            'move the measured twist to the COM)', -5, 5, 'm'),
-        _i('plant_lag_periods', 5, 'channel observer: cycles before the damping shows in the '
-           'measured twist (that much dissipation is counted in flight)', 0, 1000),
-        _d('correction_rate', 2.0, 'channel observer: largest change of the linear part of its '
-           'correction per second', 1e-6, 1e6, 'm/s^2'),
-        _d('correction_angular_rate', 0.2, 'channel observer: largest change of the angular '
-           'part of its correction per second', 1e-6, 1e6, 'rad/s^2'),
-        _d('channel_force_min', 2.0, 'channel observer: it damps only while |F| is at least '
-           'this (above the sensor noise)', 0, 1e4, 'N'),
+        PLANT_LAG_PERIODS, CORRECTION_RATE, CORRECTION_ANGULAR_RATE, CHANNEL_FORCE_MIN,
     ],
     'robot_plant': [
         *GRAPH, DIAG_PERIOD, INPUT_DEPTH,
@@ -457,6 +464,16 @@ FT_SENSOR_MODEL: list[Spec] = [
     OUTPUT_DECIMATION, STREAM_SEED,
 ]
 
+FT_COMPENSATION: list[Spec] = [
+    PAYLOAD_MASS, PAYLOAD_COM, PAYLOAD_INERTIA, GRAVITY, COMPENSATE_INERTIA,
+    NOISE_FORCE_STD, NOISE_TORQUE_STD, STREAM_SEED,
+]
+
+PASSIVITY: list[Spec] = [
+    CONTROL_PERIOD, PC_MODE, BETA_MAX, FORCE_EPSILON, OBSERVER, PLANT_LAG_PERIODS,
+    CORRECTION_RATE, CHANNEL_FORCE_MIN, CORRECTION_ANGULAR_RATE,
+]
+
 DELAY_MODEL: list[Spec] = [
     CONTROL_PERIOD, *DELAY_PATH,
     _s('jitter_kind', 'uniform', 'distribution of the jitter: uniform, or normal (mean J/2, '
@@ -466,7 +483,8 @@ DELAY_MODEL: list[Spec] = [
 
 BLOCK_PARAMETERS: dict[str, list[Spec]] = {
     'arm_plant': ARM_PLANT, 'carrier_plant': CARRIER_PLANT,
-    'ft_sensor_model': FT_SENSOR_MODEL, 'delay_model': DELAY_MODEL,
+    'ft_sensor_model': FT_SENSOR_MODEL, 'ft_compensation': FT_COMPENSATION,
+    'passivity': PASSIVITY, 'delay_model': DELAY_MODEL,
 }
 
 

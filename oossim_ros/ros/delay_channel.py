@@ -9,26 +9,20 @@ delay is the configured one whenever that is larger."""
 
 from oossim_ros.blocks.delay.delay_line import path_model
 from oossim_ros.blocks.delay.step import DelayStep
-from oossim_ros.ros import messages
 from oossim_ros.ros.runtime import run
 from oossim_ros.ros.step_node import StepNode
-from oossim_ros.wire import cdr, topics
+from oossim_ros.wire import topics
 
-_AGE = len(topics.LAYOUTS[topics.PLANT_RECORD.type]) - 1   # command_age: the last field
+_AGE = topics.LAYOUTS[topics.PLANT_RECORD.type].index('command_age')
 
 
 class DelayChannelNode(StepNode):
-    def __init__(self):
-        super().__init__('delay_channel')
-        self.logic = DelayStep(self.p, self.counters)
-        self.wire(side={topics.PLANT_RECORD: self._on_plant})
+    def __init__(self, argv=None, intra=None, namespace=None):
+        super().__init__('delay_channel', DelayStep, argv, intra, namespace)
 
-    def _on_plant(self, data: bytes) -> None:
-        try:
-            age = messages.read_fields(data, _AGE + 1)[_AGE]
-        except cdr.CdrError:
-            return
-        self.logic.note_command_age(age)
+    def on_side_input(self, topic, values) -> None:
+        if topic == topics.PLANT_RECORD:      # realtime: the command age the plant applied
+            self.logic.note_command_age(values[_AGE])
 
     def check_live(self, values, name):
         path_model(values, '', 0)               # ValueError naming what is wrong

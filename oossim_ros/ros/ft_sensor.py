@@ -10,10 +10,8 @@ from oossim_ros.ros.step_node import StepNode
 
 
 class FtSensorNode(StepNode):
-    def __init__(self):
-        super().__init__('ft_sensor')
-        self.logic = FtSensorStep(self.p, self.counters)
-        self.wire()
+    def __init__(self, argv=None, intra=None, namespace=None):
+        super().__init__('ft_sensor', FtSensorStep, argv, intra, namespace)
         self.create_service(Trigger, '~/tare', self._on_tare)
 
     def _on_tare(self, _request, response):

@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import importlib
 
-import numpy as np
-
 from oossim_ros.wire import cdr, topics
 
 MAX_ABS = 1e6   # larger magnitudes (N, m/s, m, ...) are absurd in every field of the graph
@@ -20,10 +18,10 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
 
 
-def valid(vec: np.ndarray) -> bool:
+def valid(values) -> bool:
     """Finite and of sane magnitude: anything else is rejected, never integrated
-    (NaN compares false, so one max covers NaN, ±Inf and the magnitude)."""
-    return bool(np.abs(vec).max() < MAX_ABS)
+    (NaN compares false, so one comparison covers NaN, ±Inf and the magnitude)."""
+    return all(-MAX_ABS < x < MAX_ABS for x in values)
 
 
 def read(data: bytes, type_name: str) -> cdr.Stamped:
@@ -31,11 +29,8 @@ def read(data: bytes, type_name: str) -> cdr.Stamped:
     return cdr.decode_stamped(data, len(topics.LAYOUTS[type_name]))
 
 
-def read_fields(data: bytes, n: int) -> np.ndarray:
+def read_fields(data: bytes, n: int) -> tuple[float, ...]:
     """The first ``n`` float64 fields of a raw stamped message (CdrError if malformed)."""
     return cdr.decode_stamped(data, n).values
 
 
-def pose_quaternion(values: np.ndarray) -> np.ndarray:
-    """PoseStamped fields -> attitude (w, x, y, z)."""
-    return values[[6, 3, 4, 5]]

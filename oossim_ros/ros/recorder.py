@@ -36,8 +36,8 @@ def qos_dict(q: QoSProfile) -> dict:
 
 
 class RecorderNode(OossimNode):
-    def __init__(self):
-        super().__init__('recorder')
+    def __init__(self, argv=None, intra=None, namespace=None):
+        super().__init__('recorder', argv, intra, namespace)
         p = self.p
         if not p['bag_dir']:
             raise ValueError("parameter 'recorder.bag_dir' is empty; allowed: a path that "
@@ -69,20 +69,27 @@ class RecorderNode(OossimNode):
             offered = qos_dict(writer_qos(t))     # what the nodes' writers offer
             channel = self.writer.add_topic(resolved, t.type, [offered])
             if t.name.endswith(topics.PARAMETERS.name) and t.type == topics.PARAMETERS.type:
-                callback = lambda data, ch=channel: self._on_parameters(ch, data)  # noqa: E731
+                callback = lambda data, _s, ch=channel: self._on_parameters(ch, data)  # noqa: E731
             elif t.name in per_step:
                 self._last_stamp[channel] = -1
-                callback = lambda data, ch=channel: self._on_step_message(ch, data)  # noqa: E731
+                callback = lambda data, s, ch=channel: self._on_step_message(ch, data, s)  # noqa: E731
             else:
-                callback = lambda data, ch=channel: self._write(ch, data)  # noqa: E731
-            self._subs[t.name] = self.create_subscription(
-                message_class(t.type), t.name, callback, qos_for(t, depth=RECORDER_DEPTH),
-                raw=True)
+                callback = lambda data, _s, ch=channel: self._write(ch, data)  # noqa: E731
+            qos = qos_for(t, depth=RECORDER_DEPTH)
+            if intra is not None:      # composed: in-process (intra_process), or DDS
+                self.raw_subscription(message_class(t.type), t.name, callback, qos)
+            else:
+                self._subs[t.name] = self.create_subscription(
+                    message_class(t.type), t.name, lambda data, cb=callback: cb(data, None),
+                    qos, raw=True)
         self.counters.update(messages=0, repeats_dropped=0)
         self.drains_until_quiet = True
         self.get_logger().info(f"recording {len(chosen)} topics into {p['bag_dir']}")
-        # recorder/matched, which the plant waits for before step 0 (middleware.startup)
-        self._matched_report = MatchedReport(self, self._subs, qos_for(topics.RECORDER_MATCHED))
+        # recorder/matched, which the plant waits for before step 0 (middleware.startup;
+        # composed: the plant's ports are in this process and need no report)
+        if intra is None:
+            self._matched_report = MatchedReport(self, self._subs,
+                                                 qos_for(topics.RECORDER_MATCHED))
         # chunks also reach the disk while no message arrives
         self.create_timer(p['flush_interval'], self.writer.flush)
 
@@ -91,13 +98,16 @@ class RecorderNode(OossimNode):
         self.writer.write(channel, data, now, now)
         self.counters['messages'] += 1
 
-    def _on_step_message(self, channel: int, data: bytes) -> None:
+    def _on_step_message(self, channel: int, data: bytes, stamped=None) -> None:
         """A per-step topic: a stamp not newer than the last recorded is a re-sent step
         (lockstep retry) and is left out, so every step is in the bag once."""
-        try:
-            stamp = cdr.stamp_of(data)
-        except cdr.CdrError:
-            stamp = None
+        if stamped is not None:
+            stamp = stamped.stamp_ns
+        else:
+            try:
+                stamp = cdr.stamp_of(data)
+            except cdr.CdrError:
+                stamp = None
         if stamp is not None and stamp <= self._last_stamp[channel]:
             self.counters['repeats_dropped'] += 1
             return

@@ -23,14 +23,14 @@ from oossim_ros.ros.middleware.startup import SETTLE_S, StartupGate
 
 
 class RobotPlantNode(OossimNode):
-    def __init__(self):
-        super().__init__('robot_plant')
+    def __init__(self, argv=None, intra=None, namespace=None):
+        super().__init__('robot_plant', argv, intra, namespace)
         p = self.p
         self.stepper = robot_stepper(p, self)
         self.plant = self.stepper.plant
         self.counters = self.stepper.counters
         self._sent: dict[int, list] = {}       # state -> its messages, until it is answered
-        self.pubs = {port.topic.name: self.create_publisher(
+        self.pubs = {port.topic.name: self.publisher(
             messages.message_class(port.topic.type), port.topic.name, writer_qos(port.topic))
             for port in loop.outputs(loop.PLANT, p)}
         self.status_pub = self.pubs.pop(topics.ROBOT_STATUS.name)
@@ -39,11 +39,13 @@ class RobotPlantNode(OossimNode):
         commands = loop.plant_command(p)
         self._sync = StampSync(tuple(c.name for c in commands)) if len(commands) > 1 else None
         for c in commands:
-            self.create_subscription(
-                messages.message_class(c.type), c.name,
-                lambda data, c=c: self._on_command(data, c), self.input_qos(c), raw=True)
+            self.raw_subscription(messages.message_class(c.type), c.name,
+                                  lambda data, stamped, c=c: self._on_command(data, stamped, c),
+                                  self.input_qos(c))
         known = {t.name: t for t in loop.recorded(p['servicer'])}
-        self._gate = StartupGate(      # step 0 once the graph is matched (middleware.startup)
+        # step 0 once the graph is matched (middleware.startup); composed: every port is
+        # in this process, wired before the first spin
+        self._gate = None if intra is not None else StartupGate(
             self, [n.strip() for n in p['wait_for_nodes'].split(',') if n.strip()], known,
             loop.consumers(servicer=p['servicer']), qos_for(topics.RECORDER_MATCHED))
         self._startup_deadline = time.monotonic() + p['startup_timeout']
@@ -56,7 +58,7 @@ class RobotPlantNode(OossimNode):
         now = time.monotonic()
         if self.finished:
             return
-        if not self._gate.ready():
+        if self._gate is not None and not self._gate.ready():
             self._ready_since = None
             if now > self._startup_deadline:
                 self.get_logger().error(f'graph incomplete after startup_timeout '
@@ -91,12 +93,14 @@ class RobotPlantNode(OossimNode):
     # --- StepperSink ------------------------------------------------------------------
     def publish_state(self, k: int) -> None:
         ns = k * self.period_ns
-        out = [(self.pubs[topic.name], cdr.encode_stamped(ns, self._frames[topic],
-                                                          topics.floats(fields)))
-               for topic, fields in self.stepper.state_outputs(k).items()]
-        out.append((self.pubs[topics.CLOCK.name], cdr.encode_clock(ns)))
-        for pub, msg in out:
-            pub.publish(msg)
+        out = []
+        for topic, fields in self.stepper.state_outputs(k).items():
+            values, frame = tuple(fields), self._frames[topic]
+            out.append((self.pubs[topic.name], cdr.encode_stamped(ns, frame, values),
+                        cdr.Stamped(ns, frame, values)))
+        out.append((self.pubs[topics.CLOCK.name], cdr.encode_clock(ns), None))
+        for pub, msg, stamped in out:
+            pub.publish(msg, stamped)
         self._sent[k] = out
         for old in [j for j in self._sent if j < self.stepper.c]:
             del self._sent[old]
@@ -109,8 +113,8 @@ class RobotPlantNode(OossimNode):
         return {}
 
     def resend(self, k: int) -> None:
-        for pub, msg in self._sent.get(k, ()):
-            pub.publish(msg)
+        for pub, msg, stamped in self._sent.get(k, ()):
+            pub.publish(msg, stamped)
 
     def step_done(self, k: int) -> None:
         for what, n in getattr(self.plant, 'limit_events', {}).items():
@@ -144,12 +148,13 @@ class RobotPlantNode(OossimNode):
                      KeyValue(key='latched', value=str(s.stop_latched).lower())]
         self.status_pub.publish(st)
 
-    def _on_command(self, data: bytes, topic: topics.Topic):
-        try:
-            msg = messages.read(data, topic.type)
-        except cdr.CdrError:
-            self.count('rejected_malformed')
-            return
+    def _on_command(self, data: bytes, msg: cdr.Stamped | None, topic: topics.Topic):
+        if msg is None:
+            try:
+                msg = messages.read(data, topic.type)
+            except cdr.CdrError:
+                self.count('rejected_malformed')
+                return
         if msg.frame_id != topics.FRAME_WORLD:
             self.count('rejected_frame')
             return

@@ -27,6 +27,7 @@ from oossim_ros.wire import topics
 from oossim_ros.config.schema import (BOOL, DOUBLE, DOUBLE_ARRAY, GRAPH_NAMES, INT, NODE_PARAMETERS,
                           ParameterError, known_anywhere, resolved_input_depth)
 from oossim_ros.config.run_config import ros_args_sections
+from oossim_ros.ros.intra_process import DdsPublisher
 from oossim_ros.ros.middleware.acks import wait_acked
 from oossim_ros.ros.middleware.fastdds_profile import (FASTDDS_PROFILE,  # noqa: F401
                                                        PROFILE_VARIABLES, use_fastdds_profile)
@@ -89,8 +90,15 @@ class OossimNode(NoDefaultEventHandlers, Node):
     """Base node: declares and validates its table in parameters.NODE_PARAMETERS. Its
     publishers and subscriptions have no default QoS event handlers (middleware.qos_events)."""
 
-    def __init__(self, name: str):
-        super().__init__(name, automatically_declare_parameters_from_overrides=False)
+    def __init__(self, name: str, argv: list[str] | None = None, intra=None,
+                 namespace: str | None = None):
+        """``argv``: the process's command line (its ``--ros-args`` sections); ``intra``:
+        the composed process's in-process delivery (``intra_process.IntraProcess``), None
+        in a process of its own; ``namespace``: the node's own (the servicer's chain)."""
+        super().__init__(name, namespace=namespace,
+                         automatically_declare_parameters_from_overrides=False)
+        self.argv = list(sys.argv if argv is None else argv)
+        self.intra = intra
         self.counters: dict[str, int] = {}
         self.timing: dict[str, int] = {}   # wall-clock figures: not part of the run's data
         self.finished = False                # set to leave the spin loop (then exit_code)
@@ -101,18 +109,34 @@ class OossimNode(NoDefaultEventHandlers, Node):
         self._param_pub.publish(String(data=yaml.safe_dump(
             {'node': self.get_fully_qualified_name(), 'package_version': __version__,
              'parameters': self.p}, sort_keys=False)))
-        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
-                                               writer_qos(topics.DIAGNOSTICS))
+        self._diag_pub = self.publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                        writer_qos(topics.DIAGNOSTICS))
         self._last_diag_ns: int | None = None
         self._specs = {spec.name: spec for spec in NODE_PARAMETERS[name]}
         self.pending_live: dict[str, Any] = {}   # accepted, applied at the next step
-        self._changes_pub = self.create_publisher(String, topics.PARAMETER_CHANGES.name,
-                                                  writer_qos(topics.PARAMETER_CHANGES))
+        self._changes_pub = self.publisher(String, topics.PARAMETER_CHANGES.name,
+                                           writer_qos(topics.PARAMETER_CHANGES))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.working = False     # set once the node computed its first step
         self.drains_until_quiet = False   # at the stop: take messages until none come
         self.create_subscription(String, topics.PARAMETERS.name, self._check_graph,
                                  LATCHED_QOS)
+
+    def publisher(self, msg_class, name: str, qos: QoSProfile):
+        """A publisher with ``publish(data, stamped=None)`` (raw CDR or a message; the
+        stamped fields let an in-process reader skip decoding)."""
+        if self.intra is not None:
+            return self.intra.publisher(self, msg_class, name, qos)
+        return DdsPublisher(self.create_publisher(msg_class, name, qos))
+
+    def raw_subscription(self, msg_class, name: str, handler, qos: QoSProfile) -> None:
+        """``handler(data, stamped)`` for every message (raw CDR; ``stamped``: the
+        publisher's fields when it is in this process, else None)."""
+        if self.intra is not None:
+            self.intra.subscription(self, msg_class, name, handler, qos)
+        else:
+            self.create_subscription(msg_class, name, lambda data: handler(data, None), qos,
+                                     raw=True)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         """A live change (ros2 param set): validated like a start-up value, then applied
@@ -195,7 +219,7 @@ class OossimNode(NoDefaultEventHandlers, Node):
         takes what it declares), anything else unknown is refused. ``input_depth`` 0 is
         resolved by the timing."""
         overrides = self._parameter_overrides  # values given on the command line / file
-        _, graph_only = ros_args_sections(sys.argv, name)
+        _, graph_only = ros_args_sections(self.argv, name)
         unknown = sorted(n for n in set(overrides) - {s.name for s in NODE_PARAMETERS[name]}
                          - {'use_sim_time'} if not (n in graph_only and known_anywhere(n)))
         if unknown:
@@ -216,6 +240,9 @@ class OossimNode(NoDefaultEventHandlers, Node):
     def on_shutdown(self) -> None:
         """Called once before the node is destroyed (override to flush or report)."""
 
+    def refresh_counters(self) -> None:
+        """Bring ``counters`` up to date before they are published (override)."""
+
     def count(self, key: str, n: int = 1) -> None:
         self.counters[key] = self.counters.get(key, 0) + n
 
@@ -226,6 +253,7 @@ class OossimNode(NoDefaultEventHandlers, Node):
                 stamp_ns - self._last_diag_ns < period_ns:
             return
         self._last_diag_ns = stamp_ns
+        self.refresh_counters()
         msg = DiagnosticArray()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         rejected = sum(v for k, v in self.counters.items() if k.startswith('rejected'))
@@ -251,9 +279,11 @@ def make_executor(kind: str | None = None):
     return rclpy.executors.SingleThreadedExecutor()
 
 
-def _drain(ex, seconds: float = 0.2) -> None:
+def _drain(ex, seconds: float = 0.2, intra=None) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
+        if intra is not None and intra.bus.pending:
+            intra.bus.drain()
         ex.spin_once(timeout_sec=0.01)
 
 
@@ -261,6 +291,9 @@ def _drain(ex, seconds: float = 0.2) -> None:
 # backlog the writers re-send while they wait for its acknowledgements (middleware.acks):
 # it keeps taking messages until none came for QUIET_S, at most DRAIN_LIMIT_S.
 QUIET_S, DRAIN_LIMIT_S = 0.5, 6.0
+# composed: the executor (timers, services, outside messages) runs between in-process
+# deliveries at least this often (a spin costs ~70 µs: not once per message)
+SPIN_EVERY_S = 0.005
 
 
 def _drain_until_quiet(ex, nodes: list[OossimNode]) -> None:
@@ -278,12 +311,36 @@ def _drain_until_quiet(ex, nodes: list[OossimNode]) -> None:
             return
 
 
-def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> None:
-    """Create the nodes (one process, one executor), spin until SIGINT/SIGTERM or a node
-    sets ``finished``, then shut them down in reverse order (the recorder, created first,
+def _spin(ex, nodes: list[OossimNode], stop: list[int], intra=None) -> None:
+    """Until a signal or a finished node; composed: in-process deliveries first, the
+    executor every ``SPIN_EVERY_S`` meanwhile and whenever nothing is queued."""
+    if intra is None:
+        while not stop and not any(n.finished for n in nodes):
+            ex.spin_once(timeout_sec=0.05)
+        return
+    bus, last = intra.bus, time.monotonic()
+    while not stop and not any(n.finished for n in nodes):
+        if bus.pending:
+            bus.drain(limit=256)
+            now = time.monotonic()
+            if now - last < SPIN_EVERY_S:
+                continue
+            ex.spin_once(timeout_sec=0)
+        else:
+            ex.spin_once(timeout_sec=0.05)
+        last = time.monotonic()
+
+
+def run(*factories: Callable[..., OossimNode], executor: str | None = None,
+        intra=None) -> None:
+    """Create the nodes (one process, one executor; each factory called with the
+    process's ``argv`` and ``intra``), spin until SIGINT/SIGTERM or a node sets
+    ``finished``, then shut them down in reverse order (the recorder, created first,
     closes last) and exit with the first non-zero ``exit_code``. A parameter error exits 2
-    with a message naming it. ``OOSSIM_EXECUTOR=events|single`` picks the executor;
-    ``OOSSIM_PROFILE=DIR`` writes a cProfile of the spin loop to DIR/<last node>.prof."""
+    with a message naming it. ``intra``: the composed process's in-process delivery
+    (``intra_process.IntraProcess``). ``OOSSIM_EXECUTOR=events|single`` picks the
+    executor; ``OOSSIM_PROFILE=DIR`` writes a cProfile of the spin loop to
+    DIR/<last node>.prof."""
     use_fastdds_profile()
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop: list[int] = []
@@ -294,12 +351,15 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
     try:
         try:
             for factory in factories:
-                nodes.append(factory())
+                nodes.append(factory(argv=sys.argv, intra=intra))
         except (ParameterError, ValueError, ParameterException) as exc:
-            print(f'[{factory.__name__}] error: {exc}', file=sys.stderr, flush=True)
+            name = getattr(factory, '__name__', None) or factory.func.__name__
+            print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
             for node in reversed(nodes):
                 node.destroy_node()
             sys.exit(2)
+        if intra is not None:
+            intra.connect()
         ex = make_executor(executor)
         for node in nodes:
             ex.add_node(node)
@@ -312,9 +372,8 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
             profiler = cProfile.Profile()
             profiler.enable()
         try:
-            while not stop and not any(n.finished for n in nodes):
-                ex.spin_once(timeout_sec=0.05)
-            _drain(ex)                         # messages still in flight in this process
+            _spin(ex, nodes, stop, intra)
+            _drain(ex, intra=intra)            # messages still in flight in this process
             if len(nodes) == 1:
                 _drain_until_quiet(ex, nodes)
             if profiler is not None:
@@ -324,7 +383,7 @@ def run(*factories: Callable[[], OossimNode], executor: str | None = None) -> No
             for node in reversed(nodes[1:]):
                 node.on_shutdown()
             if len(nodes) > 1:
-                _drain(ex)                     # their last diagnostics reach the first node
+                _drain(ex, intra=intra)        # their last diagnostics reach the first node
             nodes[0].on_shutdown()
             wait_acked(nodes)
             code = next((n.exit_code for n in nodes if n.exit_code), 0)

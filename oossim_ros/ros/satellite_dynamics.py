@@ -6,10 +6,8 @@ from oossim_ros.ros.step_node import StepNode
 
 
 class SatelliteDynamicsNode(StepNode):
-    def __init__(self):
-        super().__init__('satellite_dynamics')
-        self.logic = SatelliteStep(self.p, self.counters)
-        self.wire()
+    def __init__(self, argv=None, intra=None, namespace=None):
+        super().__init__('satellite_dynamics', SatelliteStep, argv, intra, namespace)
 
 
 def main():

@@ -1,5 +1,5 @@
 """servicer_arm: the servicer's arm command in the capture: the client's measured pose and
-the arm's state -> the arm's torques (``blocks.servicer.arm_step``)."""
+the arm's state -> the arm's joint targets and phase (``blocks.servicer.arm_step``)."""
 
 from oossim_ros.blocks.servicer.arm_step import ServicerArmStep
 from oossim_ros.ros.runtime import run
@@ -7,10 +7,8 @@ from oossim_ros.ros.step_node import StepNode
 
 
 class ServicerArmNode(StepNode):
-    def __init__(self):
-        super().__init__('servicer_arm')
-        self.logic = ServicerArmStep(self.p, self.counters)
-        self.wire()
+    def __init__(self, argv=None, intra=None, namespace=None):
+        super().__init__('servicer_arm', ServicerArmStep, argv, intra, namespace)
 
 
 def main():

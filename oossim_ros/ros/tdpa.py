@@ -9,10 +9,8 @@ from oossim_ros.ros.step_node import StepNode
 
 
 class TdpaNode(StepNode):
-    def __init__(self):
-        super().__init__('tdpa')
-        self.logic = TdpaStep(self.p, self.counters)
-        self.wire()
+    def __init__(self, argv=None, intra=None, namespace=None):
+        super().__init__('tdpa', TdpaStep, argv, intra, namespace)
 
     def apply_live(self, changes, step):
         return {'written_off_J': self.logic.set_mode(changes['pc_mode'])}

@@ -1,4 +1,4 @@
-"""The capture's figures (README, scenario capture): the graph's computation (``loop.run_pure``,
+"""The capture's figures (README, scenario capture): the graph's computation (``runner.pure_loop.run_pure``,
 bit for bit the graph's bags) of ``config/capture.yaml`` at several delays, with TDPA on and
 off, the euler integrator and a noise-free sensor, each against its orbit reference.
 
@@ -19,6 +19,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from oossim_ros.runner.pure_loop import run_pure
 
 CASES = {
     '0 ms': [],
@@ -43,7 +44,7 @@ def case(name: str, after: float) -> dict:
     params = scenario_parameters('capture', CASES[name])
     steps = int(round((ORBIT_CAPTURE + 1.0 + after) / params['robot_plant']['control_period']))
     t0 = time.perf_counter()
-    pure = loop.run_pure(params, steps)
+    pure = run_pure(params, steps)
     wall = time.perf_counter() - t0
     data = capture_run.from_pure(pure, params['robot_plant']['control_period'])
     fig = capture_run.analyze(params, data)

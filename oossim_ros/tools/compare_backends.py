@@ -92,7 +92,10 @@ def record(plant: ArmPlant, command: Callable[[int], np.ndarray], steps: int,
 
 def compensator(plant: ArmPlant) -> FtCompensation:
     pay = plant.payload
-    return FtCompensation(pay.mass, pay.com, pay.inertia, [0.0, 0.0, -9.81])
+    return FtCompensation.from_params(payload_mass=pay.mass, payload_com=pay.com,
+                                      payload_inertia=pay.inertia.ravel(),
+                                      gravity=[0.0, 0.0, -9.81], noise_force_std=0.0,
+                                      noise_torque_std=0.0)
 
 
 FREE_PUSH = np.array([0.0, 20.0, -10.0, 2.0, 0.0, -1.0])   # N, N·m on the COM, 0.4–0.7 s

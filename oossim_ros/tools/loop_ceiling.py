@@ -1,4 +1,4 @@
-"""The loop's ceiling: the graph's per-step computation (``loop.run_pure``: the same
+"""The loop's ceiling: the graph's per-step computation (``runner.pure_loop.run_pure``: the same
 blocks, parameters and order as the nodes, no ROS) of a scenario in one Python loop.
 Prints steps per second."""
 
@@ -12,6 +12,7 @@ from pathlib import Path
 from oossim_ros import loop
 from oossim_ros.config.run_config import WILDCARD, compose, load_scenario
 from oossim_ros.tools.prepare_run import check_consistency
+from oossim_ros.runner.pure_loop import run_pure
 
 # the scenarios: of the source tree, else of the installed package
 _SOURCE_CONFIG = Path(__file__).resolve().parents[2] / 'config'
@@ -31,7 +32,7 @@ def ceiling_steps_per_second(steps: int = 3000, period: float = 1e-3,
     scenario = 'contact' if plant_kind == 'arm' else 'contact_carrier'
     params = scenario_parameters(scenario, [(WILDCARD, 'control_period', period)])
     t0 = time.perf_counter()
-    loop.run_pure(params, steps, record=False)
+    run_pure(params, steps, record=False)
     return (steps + 1) / (time.perf_counter() - t0)
 
 

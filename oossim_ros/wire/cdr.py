@@ -17,7 +17,6 @@ import struct
 from functools import lru_cache
 from typing import NamedTuple, Sequence
 
-import numpy as np
 
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'     # CDR_LE, options 0
 _NS = 1_000_000_000
@@ -30,7 +29,7 @@ class CdrError(ValueError):
 class Stamped(NamedTuple):
     stamp_ns: int
     frame_id: str
-    values: np.ndarray                        # the float64 fields, message order
+    values: tuple[float, ...]                 # the float64 fields, message order
 
 
 def _pad8(n: int) -> int:
@@ -67,8 +66,7 @@ def decode_stamped(data: bytes, n_values: int) -> Stamped:
     frame = fields[3]
     if frame[-1:] != b'\0':
         raise CdrError('frame_id is not NUL-terminated')
-    return Stamped(sec * _NS + nsec, frame[:-1].decode('utf-8', 'replace'),
-                   np.array(fields[4:], dtype=float))
+    return Stamped(sec * _NS + nsec, frame[:-1].decode('utf-8', 'replace'), fields[4:])
 
 
 def stamp_of(data: bytes) -> int:

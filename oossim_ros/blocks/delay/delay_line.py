@@ -94,8 +94,8 @@ class DelayModel:
         self._to_good = 1.0 / L if L else 0.0
         self._bad = False
         self._walk = 0.0
-        self._pending: dict[int, list[tuple[int, np.ndarray]]] = {}
-        self._out: np.ndarray | None = None
+        self._pending: dict[int, list[tuple[int, tuple[float, ...]]]] = {}
+        self._out: tuple[float, ...] | None = None
         self._index = -1
         self.steps = 0
         self.lost = self.held = self.reordered = 0
@@ -104,7 +104,7 @@ class DelayModel:
         self.last_mu = self.delay
         self.last_arrival: int | None = None
         self._target = self.delay
-        self._arrived: dict[int, np.ndarray] = {}   # arrived, not output yet (catching up)
+        self._arrived: dict[int, tuple[float, ...]] = {}   # arrived, not output yet (catching up)
         self._catching_up = False
 
     @classmethod
@@ -178,7 +178,7 @@ class DelayModel:
         self._bad = (u >= self._to_good) if self._bad else (u < self._to_bad)
         return self._bad
 
-    def push(self, value: np.ndarray, step: int | None = None, shorten: int = 0) -> np.ndarray:
+    def push(self, value, step: int | None = None, shorten: int = 0) -> tuple[float, ...]:
         """Send the input of step k and return the output of step k. ``step``: k when
         steps may be missing in between (realtime: a node skips to the newest input);
         ``shorten``: samples taken off the delay this step (the transport's own lag),
@@ -186,9 +186,9 @@ class DelayModel:
         k = self.steps if step is None else step
         if self.delay != self._target:
             self.delay += 1 if self._target > self.delay else -1
-        value = np.asarray(value, float)
+        value = tuple(value.tolist()) if isinstance(value, np.ndarray) else tuple(value)
         if self._out is None:
-            self._out = value.copy() if self.fill == 'first' else np.zeros_like(value)
+            self._out = value if self.fill == 'first' else (0.0,) * len(value)
         mu = self.last_mu = self._mu(k)
         if shorten:
             mu = max(0, mu - shorten)
@@ -198,7 +198,7 @@ class DelayModel:
             self.last_arrival = None
         else:
             self.last_arrival = k + mu + extra
-            self._pending.setdefault(self.last_arrival, []).append((k, value.copy()))
+            self._pending.setdefault(self.last_arrival, []).append((k, value))
         newest, out = self._index, self._out
         due = self._pending.pop(k, [])
         if k > self.steps:                 # steps skipped: what arrived meanwhile is due too
@@ -227,7 +227,7 @@ class DelayModel:
         self.last_index = self._index
         self.last_delay = k - self._index if self._index >= 0 else mu
         self.steps = k + 1
-        return self._out.copy()
+        return self._out
 
 
 def path_model(params: dict, prefix: str, seed: int) -> DelayModel:

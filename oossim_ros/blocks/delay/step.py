@@ -14,14 +14,15 @@ LAG_WINDOW = 50        # plant steps the transport lag estimate is the median of
 
 
 class DelayStep:
-    def __init__(self, p: dict, counters: dict):
-        self.p, self.counters = p, counters
+    def __init__(self, p: dict):
+        self.p = p
         self.command = path_model(p, '', p['seed'])
         self.measurement = path_model(p, 'measurement_', p['seed'] + 1) \
             if p['measurement_path'] else None
         self.realtime = p['timing'] == 'realtime'
         self._ages: deque[int] = deque(maxlen=LAG_WINDOW)
         self.lag = 0                       # samples of transport lag taken off µ
+        self.period = p['control_period']
 
     def note_command_age(self, age_s: float) -> None:
         """The age of the command the plant applied: 1 step is on time (the command of
@@ -41,15 +42,18 @@ class DelayStep:
         return {t.DELAY_WRENCH: self.measurement.push(v[t.FT_WRENCH.name],
                                                       k if self.realtime else None)}
 
+    def counters(self) -> dict[str, int]:
+        c, m = self.command, self.measurement
+        out = dict(command_lost=c.lost, command_held=c.held, command_reordered=c.reordered)
+        if m is not None:
+            out.update(measurement_lost=m.lost, measurement_held=m.held,
+                       measurement_reordered=m.reordered)
+        return out
+
     def step(self, k: int, v: dict) -> dict:
         out = self.command.push(v[t.SAT_TWIST.name], k if self.realtime else None, self.lag)
-        T = self.p['control_period']
+        T = self.period
         c, m = self.command, self.measurement
-        self.counters.update(command_lost=c.lost, command_held=c.held,
-                             command_reordered=c.reordered)
-        if m is not None:
-            self.counters.update(measurement_lost=m.lost, measurement_held=m.held,
-                                 measurement_reordered=m.reordered)
         return {t.DELAY_TWIST: out,
                 t.DELAY_RECORD: [c.last_mu * T, c.last_delay * T,
                                  (m.last_delay * T) if m is not None else 0.0, self.lag * T]}

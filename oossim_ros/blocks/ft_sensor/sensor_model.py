@@ -60,11 +60,20 @@ def _vector6(value, name: str) -> np.ndarray:
 class FtSensorModel:
     """See the module docstring for the stages and their order."""
 
+    @property
+    def bias(self) -> np.ndarray:
+        return np.array(self._bias)
+
+    @bias.setter
+    def bias(self, value) -> None:
+        self._bias = np.asarray(value, float).reshape(6).tolist()
+
     def __init__(self, config: FtSensorConfig):
         c = self.config = config
         self.period = c.control_period
         self.bias = np.array(c.bias, float)
         self.noise_std = np.array([c.noise_force_std] * 3 + [c.noise_torque_std] * 3)
+        self._std = self.noise_std.tolist()
         self.cutoff_hz = c.cutoff_hz
         self.range = np.array(c.range_force + c.range_torque, float)
         self.resolution = np.array(c.resolution_force + c.resolution_torque, float)
@@ -80,6 +89,8 @@ class FtSensorModel:
         # largest multiple of the resolution within the range
         self._q_limit = np.where(q > 0, np.floor(self.range / self._q_step) * self._q_step,
                                  self.range)
+        self._q_list, self._q_on_list = self._q_step.tolist(), self._q_on.tolist()
+        self._q_lim_list, self._range = self._q_limit.tolist(), self.range.tolist()
         if self.cutoff_hz > 0:
             # Tustin step of x' = Wc[[0, 1], [-1, -√2]] x + Wc[0, 1]ᵀ u with
             # Wc = (2/T)·K, K = tan(π fc T) (pre-warped), in increment form:
@@ -102,7 +113,7 @@ class FtSensorModel:
         self._rng = np.random.default_rng(self.seed)
         self._z1 = self._z2 = self._u_prev = None  # filter state, set by the first sample
         self._count = 0
-        self._held = np.zeros(6)
+        self._held = [0.0] * 6
         self.is_new = False
         self.saturated = False
         self.saturations = np.zeros(6, dtype=np.int64)
@@ -153,42 +164,56 @@ class FtSensorModel:
     def measure(self, true_wrench, tare_reference=None) -> np.ndarray:
         """One sample: the sensor output for the true wrench (6,), sensor frame.
         Sets ``is_new`` and ``saturated``. ``tare_reference``: the wrench known to act in
-        this sample (e.g. the payload's load in the current motion); while a tare averages,
-        it is subtracted per sample (on top of ``expected``), so a tare need not be taken
-        at rest."""
-        w = np.asarray(true_wrench, float)
-        if w.shape != (6,):
-            raise ValueError(f'true_wrench must be 6 numbers, got shape {w.shape}')
-        v = w + self.bias                                          # 1. bias
+        this sample (e.g. the payload's load in the current motion, or a function giving
+        it: called only while a tare averages); while a tare averages, it is subtracted
+        per sample (on top of ``expected``), so a tare need not be taken at rest."""
+        return np.array(self.measure_list(true_wrench, tare_reference))
+
+    def measure_list(self, true_wrench, tare_reference=None) -> list[float]:
+        """``measure`` on floats (the per-step path): a list of 6 floats."""
+        try:
+            w = [float(x) for x in true_wrench]
+        except TypeError:
+            w = []
+        if len(w) != 6:
+            raise ValueError(f'true_wrench must be 6 numbers, got {true_wrench!r}')
+        v = [a + b for a, b in zip(w, self._bias)]                 # 1. bias
         if self._noise:                                            # 2. noise
-            v += self.noise_std * self._rng.standard_normal(6)
+            z = self._rng.standard_normal(6).tolist()
+            v = [a + s * n for a, s, n in zip(v, self._std, z)]
         if self.cutoff_hz > 0:                                     # 3. low-pass
             if self._z1 is None:
-                self._z1, self._z2, self._u_prev = v.copy(), np.zeros(6), v
-            z1, z2 = self._z1, self._z2
-            e = 0.5 * (v + self._u_prev) - z1 - _SQRT2 * z2
-            d1 = self._c11 * z2 + self._c12 * e
-            z2 += self._c21 * z2 + self._c22 * e
-            z1 += d1
+                self._z1, self._z2, self._u_prev = list(v), [0.0] * 6, v
+            z1, z2, u = self._z1, self._z2, self._u_prev
+            c11, c12, c21, c22 = self._c11, self._c12, self._c21, self._c22
+            for j in range(6):
+                e = 0.5 * (v[j] + u[j]) - z1[j] - _SQRT2 * z2[j]
+                d1 = c11 * z2[j] + c12 * e
+                z2[j] += c21 * z2[j] + c22 * e
+                z1[j] += d1
             self._u_prev = v
-            v = z1.copy()
-        over = np.abs(v) > self.range                              # 4. range
-        self.saturated = bool(over.any())
+            v = list(z1)
+        rng = self._range                                          # 4. range
+        over = [abs(a) > r for a, r in zip(v, rng)]
+        self.saturated = any(over)
         if self.saturated:
             self.saturations += over
             self.saturated_samples += 1
-            np.clip(v, -self.range, self.range, out=v)
+            v = [min(max(a, -r), r) for a, r in zip(v, rng)]
         if self._quantise:                                         # 5. quantisation
-            q = np.where(self._q_on, np.round(v / self._q_step) * self._q_step, v)
-            v = np.clip(q, -self._q_limit, self._q_limit)
+            v = [min(max(round(a / q) * q, -lim), lim) if on else min(max(a, -lim), lim)
+                 for a, q, on, lim in zip(v, self._q_list, self._q_on_list, self._q_lim_list)]
         self.is_new = self._count % self.output_decimation == 0    # 6. output rate
         self._count += 1
         if self.is_new:
             if self._tare_state == 'averaging':
-                self._tare_sum += v if tare_reference is None else v - tare_reference
+                ref = tare_reference() if callable(tare_reference) else tare_reference
+                self._tare_sum += np.asarray(v) if ref is None else np.asarray(v) - ref
                 self._tare_remaining -= 1
                 if self._tare_remaining == 0:
                     self.tare_offset = self._tare_sum / self._tare_n - self._tare_expected
                     self._tare_state = 'done'
-            self._held = v - self.tare_offset
-        return self._held.copy()
+            off = self.tare_offset
+            self._held = [a - b for a, b in zip(v, off.tolist())] if self._tare_state != 'idle' \
+                else v
+        return list(self._held)

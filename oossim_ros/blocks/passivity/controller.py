@@ -13,11 +13,14 @@ Derivation: docs/physics.md#tdpa. DESIGN.md writes v2 = v1d − β·Fc with Fc =
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from oossim_ros.config.blocks import PassivityConfig
 
 PC_MODES = ('off', 'standard', 'optimal')
 OBSERVERS = ('delay', 'channel')
@@ -25,14 +28,26 @@ OBSERVERS = ('delay', 'channel')
 
 @dataclass
 class PassivityOutput:
-    command: np.ndarray      # v2(k)
-    beta: np.ndarray         # β per axis (6), equal entries for the scalar controller
+    command_floats: list[float]   # v2(k)
+    beta_floats: list[float]      # β per axis (6), equal entries for the scalar controller
     observed: float          # W(k)
     dissipated: float        # E_d(k)
     saturated: bool          # β hit β_max: part of the active energy left pending
     channel: float = 0.0     # W_c(k) (0 without a measured twist)
     plant: float = 0.0       # W_p(k) = W_c − (W + E_d)
-    channel_correction: np.ndarray | None = None   # c_c(k), part of v2 − v1d (6)
+    channel_floats: list[float] | None = None   # c_c(k), part of v2 − v1d (6)
+
+    @property
+    def command(self) -> np.ndarray:
+        return np.array(self.command_floats)
+
+    @property
+    def beta(self) -> np.ndarray:
+        return np.array(self.beta_floats)
+
+    @property
+    def channel_correction(self) -> np.ndarray | None:
+        return None if self.channel_floats is None else np.array(self.channel_floats)
 
     @property
     def passivity(self) -> float:
@@ -40,32 +55,36 @@ class PassivityOutput:
         return self.observed + self.dissipated
 
 
+def _dot(a: Sequence[float], b: Sequence[float]) -> float:
+    return sum(x * y for x, y in zip(a, b))
+
+
 class PassivityController:
-    def __init__(self, period: float, mode: str = 'standard', beta_max: float = 1.0,
-                 force_epsilon: float = 1e-3, observer: str = 'delay',
-                 plant_lag_periods: int = 5, correction_rate: float = 2.0,
-                 channel_force_min: float = 2.0, correction_angular_rate: float = 0.2):
-        if mode not in PC_MODES:
-            raise ValueError(f'pc_mode must be one of {PC_MODES}, got {mode!r}')
-        if observer not in OBSERVERS:
-            raise ValueError(f'observer must be one of {OBSERVERS}, got {observer!r}')
+    def __init__(self, config: PassivityConfig):
+        c = self.config = config
+        period = c.control_period
         self.period = period
-        self.mode = mode
-        self.observer = observer
-        self.beta_max = beta_max
-        self.force_epsilon = force_epsilon
-        self.correction_step = correction_rate * period   # ‖Δc_c‖ per cycle: m/s
-        self.correction_angular_step = correction_angular_rate * period   # ... rad/s
-        self.channel_force_min = channel_force_min
+        self.mode = c.pc_mode
+        self.observer = c.observer
+        self.beta_max = c.beta_max
+        self.force_epsilon = c.force_epsilon
+        self.correction_step = c.correction_rate * period   # ‖Δc_c‖ per cycle: m/s
+        self.correction_angular_step = c.correction_angular_rate * period   # ... rad/s
+        self.channel_force_min = c.channel_force_min
         self.observed = 0.0
         self.dissipated = 0.0
         self.channel = 0.0       # W_c: delay + controller + plant, from the measured twist
         self.saturations = 0
         self.written_off = 0.0   # deficit left from a time the controller was off (J)
-        self._in_flight: deque[float] = deque(maxlen=plant_lag_periods)
-        self._channel = np.zeros(6)      # c_c: the channel's correction of v2
-        self._last_u: np.ndarray | None = None     # u = v2 − v1d of the last cycle
-        self._fade: tuple[np.ndarray | None, int, int] | None = None   # (offset, left, n)
+        self._in_flight: deque[float] = deque(maxlen=c.plant_lag_periods)
+        self._channel = [0.0] * 6        # c_c: the channel's correction of v2
+        self._last_u: list[float] | None = None    # u = v2 − v1d of the last cycle
+        self._fade: tuple[list[float] | None, int, int] | None = None   # (offset, left, n)
+
+    @classmethod
+    def from_params(cls, **values) -> PassivityController:
+        """The controller of ``PassivityConfig.from_values(values)``."""
+        return cls(PassivityConfig.from_values(values))
 
     def set_mode(self, mode: str, fade_steps: int) -> float:
         """Switch the controller between cycles, bumpless: the next command continues the
@@ -85,41 +104,48 @@ class PassivityController:
             self._fade = (None, fade_steps, fade_steps)
         return gone
 
-    def _channel_correction(self, wrench: np.ndarray, norm2: float) -> np.ndarray:
+    def _channel_correction(self, wrench: Sequence[float], norm2: float) -> list[float]:
         """c_c(k): moves by at most ``correction_step`` (angular part:
         ``correction_angular_step``) towards the damper β_c·F that
         would remove the channel deficit −(W_c + in-flight dissipation) this cycle, in
         contact only (‖F‖ ≥ channel_force_min: white sensor noise never shows in v_m, so
         damping it would never end); towards 0 otherwise."""
-        target = np.zeros(6)
+        c = self._channel
         pending = -(self.channel + sum(self._in_flight))
         if pending > 0 and norm2 >= max(self.channel_force_min, self.force_epsilon) ** 2:
-            target = min(pending / (self.period * norm2), self.beta_max) * wrench
-        move = target - self._channel
-        for part, step in ((slice(0, 3), self.correction_step),
-                           (slice(3, 6), self.correction_angular_step)):
-            size = float(np.linalg.norm(move[part]))
+            b = min(pending / (self.period * norm2), self.beta_max)
+            move = [b * f - x for f, x in zip(wrench, c)]
+        else:
+            move = [-x for x in c]
+        for lo, step in ((0, self.correction_step), (3, self.correction_angular_step)):
+            m0, m1, m2 = move[lo], move[lo + 1], move[lo + 2]
+            size = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
             if size > step:
-                move[part] *= step / size
-        return self._channel + move
+                r = step / size
+                move[lo], move[lo + 1], move[lo + 2] = m0 * r, m1 * r, m2 * r
+        return [x + m for x, m in zip(c, move)]
 
-    def step(self, wrench: np.ndarray, v1: np.ndarray, v1_delayed: np.ndarray,
-             v_measured: np.ndarray | None = None) -> PassivityOutput:
+    def step(self, wrench: Sequence[float], v1: Sequence[float], v1_delayed: Sequence[float],
+             v_measured: Sequence[float] | None = None) -> PassivityOutput:
         """One cycle: observe, then damp. ``v_measured`` (the mock-up's measured COM
         twist, same stamp) feeds the channel observer; with ``observer='channel'`` its
         correction c_c is added to the command, and the delay-port damper restores
-        W + E_d ≥ 0 on top of it."""
+        W + E_d ≥ 0 on top of it. Sequences of 6 floats in."""
         T = self.period
-        self.observed += T * float(wrench @ (v1_delayed - v1))
-        norm2 = float(wrench @ wrench)
+        F = [float(x) for x in wrench]
+        v1 = [float(x) for x in v1]
+        v1d = [float(x) for x in v1_delayed]
+        self.observed += T * _dot(F, [a - b for a, b in zip(v1d, v1)])
+        norm2 = _dot(F, F)
         if v_measured is not None:
-            self.channel += T * float(wrench @ (v_measured - v1))
+            self.channel += T * _dot(F, [float(a) - b for a, b in zip(v_measured, v1)])
             if self.observer == 'channel' and self.mode != 'off':
-                self._channel = self._channel_correction(wrench, norm2)
+                self._channel = self._channel_correction(F, norm2)
             elif self.observer == 'channel':         # off: the correction ramps out
-                self._channel = self._channel_correction(wrench, -1.0)
+                self._channel = self._channel_correction(F, -1.0)
+        cc = self._channel
         before = self.dissipated
-        self.dissipated += T * float(wrench @ self._channel)
+        self.dissipated += T * _dot(F, cc)
         energy = -(self.observed + self.dissipated + self.written_off)   # −(W + E_d)
         saturated = False
         if self.mode == 'standard' and energy > 0 and norm2 > self.force_epsilon ** 2:
@@ -128,34 +154,33 @@ class PassivityController:
                 beta, saturated = self.beta_max, True
                 self.saturations += 1
             self.dissipated += T * beta * norm2
-            beta_vec = np.full(6, beta)
+            betas = [beta] * 6
         elif self.mode == 'optimal' and energy > 0:
-            force = wrench.tolist()
-            error = (v1_delayed + self._channel - v1).tolist()
-            betas, saturated = optimal_beta(force, error, energy, T, self.beta_max,
+            error = [a + c - b for a, c, b in zip(v1d, cc, v1)]
+            betas, saturated = optimal_beta(F, error, energy, T, self.beta_max,
                                             self.force_epsilon)
             self.saturations += int(saturated)
-            self.dissipated += T * sum(b * f * f for b, f in zip(betas, force))
-            beta_vec = np.array(betas)
+            self.dissipated += T * sum(b * f * f for b, f in zip(betas, F))
         else:
-            beta_vec = np.zeros(6)
-        u = beta_vec * wrench + self._channel
+            betas = [0.0] * 6
+        u = [b * f + c for b, f, c in zip(betas, F, cc)]
         if self._fade is not None:                   # bumpless after a mode switch
             offset, left, n = self._fade
             if offset is None:
-                offset = self._last_u - u
-            extra = offset * (left / n)
-            work = T * float(wrench @ extra)
+                offset = [a - b for a, b in zip(self._last_u, u)]
+            share = left / n
+            extra = [x * share for x in offset]
+            work = T * _dot(F, extra)
             self.dissipated += work
             if work < 0 and self.mode != 'off':   # what the fade held back is written off:
                 self.written_off -= work          # the controller asks it back no later
-            u = u + extra
+            u = [a + b for a, b in zip(u, extra)]
             self._fade = (offset, left - 1, n) if left > 1 else None
         self._last_u = u
         self._in_flight.append(self.dissipated - before)
         plant = self.channel - self.observed - self.dissipated if v_measured is not None else 0.0
-        return PassivityOutput(v1_delayed + u, beta_vec, self.observed, self.dissipated,
-                               saturated, self.channel, plant, self._channel.copy())
+        return PassivityOutput([a + b for a, b in zip(v1d, u)], betas, self.observed,
+                               self.dissipated, saturated, self.channel, plant, list(cc))
 
 
 def optimal_beta(force: Sequence[float], error: Sequence[float], energy: float,

@@ -19,6 +19,9 @@ import mujoco
 import numpy as np
 
 from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.plant import PlantOutputs
+
+_SITE = mujoco.mjtObj.mjOBJ_SITE
 
 FACE_CONTACTS = 4          # corner contacts of a face-on box against the plane
 
@@ -45,6 +48,29 @@ class MujocoMockup:
         self._adr_f = int(m.sensor_adr[m.sensor('ft_force').id])
         self._adr_t = int(m.sensor_adr[m.sensor('ft_torque').id])
         self._solref_scale = solref_scale(m, self._body, impedance)
+        self._six, self._quat, self._cf = np.empty(6), np.empty(4), np.empty(6)
+
+    def outputs(self) -> PlantOutputs:
+        """Every output of the present state in one pass, as floats."""
+        m, d, six, site = self.model, self.data, self._six, self._site
+        mat = d.site_xmat[site]
+        mujoco.mju_mat2Quat(self._quat, mat)
+        quat = self._quat.tolist()
+        if quat[0] < 0:
+            quat = [-x for x in quat]
+        mujoco.mj_objectVelocity(m, d, _SITE, site, six, 0)
+        w0, w1, w2, v0, v1, v2 = six.tolist()
+        mujoco.mj_objectAcceleration(m, d, _SITE, site, six, 0)
+        al0, al1, al2, a0, a1, a2 = six.tolist()
+        g0, g1, g2 = m.opt.gravity.tolist()
+        s = d.sensordata
+        f, t = self._adr_f, self._adr_t
+        fx, fy, fz = s[f:f + 3].tolist()
+        tx, ty, tz = s[t:t + 3].tolist()
+        return PlantOutputs(d.site_xpos[site].tolist(), quat, mat.tolist(),
+                            [v0, v1, v2, w0, w1, w2], [a0 + g0, a1 + g1, a2 + g2, al0, al1, al2],
+                            [-fx, -fy, -fz, -tx, -ty, -tz], self.contact_wrench_list(),
+                            d.qpos.tolist(), d.qvel.tolist())
 
     def set_contact(self, stiffness: float, damping: float) -> None:
         """Wall and box solref for face-on total stiffness (N/m) and damping (N·s/m)."""
@@ -79,9 +105,14 @@ class MujocoMockup:
         return self.data.xipos[self._body].copy()
 
     def contact_wrench_world(self) -> np.ndarray:
-        m, d = self.model, self.data
-        com = d.xipos[self._body]
-        total, buf = np.zeros(6), np.zeros(6)
+        return np.array(self.contact_wrench_list())
+
+    def contact_wrench_list(self) -> list[float]:
+        """Total contact wrench on the mock-up (world axes, torque about its COM)."""
+        m, d, buf = self.model, self.data, self._cf
+        fx = fy = fz = tx = ty = tz = 0.0
+        if d.ncon:
+            cx, cy, cz = d.xipos[self._body].tolist()
         for i in range(d.ncon):
             c = d.contact[i]
             if c.efc_address < 0:
@@ -93,11 +124,18 @@ class MujocoMockup:
             else:
                 continue
             mujoco.mj_contactForce(m, d, i, buf)
-            frame = c.frame.reshape(3, 3)
-            f = sign * (frame.T @ buf[:3])
-            total[:3] += f
-            total[3:] += rotation.cross(c.pos - com, f) + sign * (frame.T @ buf[3:])
-        return total
+            n0, n1, n2, s0, s1, s2, u0, u1, u2 = c.frame.tolist()   # rows: normal, tangents
+            b0, b1, b2, b3, b4, b5 = buf.tolist()
+            f0 = sign * (n0 * b0 + s0 * b1 + u0 * b2)          # frameᵀ·f (contact -> world)
+            f1 = sign * (n1 * b0 + s1 * b1 + u1 * b2)
+            f2 = sign * (n2 * b0 + s2 * b1 + u2 * b2)
+            px, py, pz = c.pos.tolist()
+            rx, ry, rz = px - cx, py - cy, pz - cz
+            fx, fy, fz = fx + f0, fy + f1, fz + f2
+            tx += ry * f2 - rz * f1 + sign * (n0 * b3 + s0 * b4 + u0 * b5)
+            ty += rz * f0 - rx * f2 + sign * (n1 * b3 + s1 * b4 + u1 * b5)
+            tz += rx * f1 - ry * f0 + sign * (n2 * b3 + s2 * b4 + u2 * b5)
+        return [fx, fy, fz, tx, ty, tz]
 
     def contact_penetration(self) -> tuple[float, int]:
         """Mean penetration (m) of the active mock-up contacts and their number."""

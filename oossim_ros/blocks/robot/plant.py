@@ -12,9 +12,11 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+
+from oossim_ros.blocks import rotation
 
 
 @dataclass(frozen=True)
@@ -24,6 +26,20 @@ class Payload:
     mass: float            # kg
     com: np.ndarray        # (3,) m, centre of mass in S
     inertia: np.ndarray    # (3, 3) kg·m², about the COM, S axes
+
+
+class PlantOutputs(NamedTuple):
+    """The plant's state at the end of a period, as floats: what the stepper publishes."""
+
+    position: list[float]          # S in world, m
+    quaternion: list[float]        # attitude of S, w x y z (w ≥ 0)
+    rotation: list[float]          # R of S (S axes -> world), row-major 9
+    twist: list[float]             # [v_S; ω], world axes
+    acceleration: list[float]      # [a_S; α], world axes, gravity excluded
+    flange_wrench: list[float]     # the mock-up's on the flange, S axes, about S
+    contact_wrench: list[float]    # contacts on the mock-up, world axes, about its COM
+    joint_positions: list[float]
+    joint_velocities: list[float]
 
 
 class Plant(ABC):
@@ -97,6 +113,15 @@ class Plant(ABC):
     def mockup_com_world(self) -> np.ndarray:
         """(3,) mock-up centre of mass in world, m."""
 
+    def outputs(self) -> PlantOutputs:
+        """All outputs of the present state at once (a plant may compute them faster)."""
+        pos, quat = self.tcp_pose()
+        return PlantOutputs(pos.tolist(), quat.tolist(),
+                            rotation.to_matrix(quat).reshape(-1).tolist(),
+                            self.tcp_twist().tolist(), self.tcp_acceleration().tolist(),
+                            self.flange_wrench().tolist(), self.contact_wrench_world().tolist(),
+                            self.joint_positions().tolist(), self.joint_velocities().tolist())
+
 
 # --- shared by the plants --------------------------------------------------------------------
 def as_vector(name: str, value: Any, n: int, bound: float = math.inf) -> np.ndarray:
@@ -108,6 +133,17 @@ def as_vector(name: str, value: Any, n: int, bound: float = math.inf) -> np.ndar
     if v.size != n or not np.all(np.isfinite(v)) or np.any(np.abs(v) > bound):
         within = f' in [{-bound:g}, {bound:g}]' if math.isfinite(bound) else ''
         raise ValueError(f'{name}={value!r} must be {n} finite numbers{within}')
+    return v
+
+
+def twist_floats(name: str, value: Any) -> list[float]:
+    """``as_twist`` as a list of floats, fast for a sequence of 6 finite floats."""
+    try:
+        v = [float(x) for x in value]
+    except (TypeError, ValueError):
+        v = []
+    if len(v) != 6 or not math.isfinite(sum(v)):
+        return as_twist(name, value).tolist()   # (raises, naming the argument)
     return v
 
 

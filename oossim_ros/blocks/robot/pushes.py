@@ -39,11 +39,13 @@ class PushSchedule:
         w = math.pi / duration
         return (math.cos(w * (lo - start)) - math.cos(w * (hi - start))) / (w * (b - a))
 
-    def mean_over(self, t: float, period: float) -> np.ndarray:
+    def mean_over(self, t: float, period: float) -> list[float]:
         """Mean external wrench over the step [t, t + period]."""
-        out = np.zeros(6)
+        out = [0.0] * 6
         for start, duration, wrench in self.pulses:
-            out += self._fraction(start, duration, t, t + period) * wrench
+            share = self._fraction(start, duration, t, t + period)
+            if share:
+                out = [a + share * float(w) for a, w in zip(out, wrench)]
         return out
 
     def impulse(self, index: int) -> np.ndarray:

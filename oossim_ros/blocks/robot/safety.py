@@ -8,9 +8,14 @@ linear and the angular velocity lose at most a_stop·T of their magnitude.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+
+def _norm3(a, b, c) -> float:
+    return math.sqrt(a * a + b * b + c * c)
 
 
 @dataclass(frozen=True)
@@ -26,14 +31,16 @@ class SafetyLimits:
     def violation(self, cmd: np.ndarray, previous: np.ndarray, period: float,
                   contact_force: np.ndarray) -> str | None:
         """The first limit crossed by this command / contact force, or None."""
+        c0, c1, c2, c3, c4, c5 = cmd
+        p0, p1, p2, p3, p4, p5 = previous
         checks = (
-            ('speed', np.linalg.norm(cmd[:3]), self.max_speed, 'm/s'),
-            ('angular speed', np.linalg.norm(cmd[3:]), self.max_angular_speed, 'rad/s'),
-            ('acceleration', np.linalg.norm(cmd[:3] - previous[:3]) / period,
+            ('speed', _norm3(c0, c1, c2), self.max_speed, 'm/s'),
+            ('angular speed', _norm3(c3, c4, c5), self.max_angular_speed, 'rad/s'),
+            ('acceleration', _norm3(c0 - p0, c1 - p1, c2 - p2) / period,
              self.max_acceleration, 'm/s^2'),
-            ('angular acceleration', np.linalg.norm(cmd[3:] - previous[3:]) / period,
+            ('angular acceleration', _norm3(c3 - p3, c4 - p4, c5 - p5) / period,
              self.max_angular_acceleration, 'rad/s^2'),
-            ('contact force', np.linalg.norm(contact_force[:3]), self.max_contact_force, 'N'),
+            ('contact force', _norm3(*contact_force[:3]), self.max_contact_force, 'N'),
         )
         for what, value, limit, unit in checks:
             if value > limit:

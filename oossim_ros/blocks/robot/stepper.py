@@ -30,7 +30,7 @@ from typing import Protocol
 import numpy as np
 
 from oossim_ros.blocks import rotation
-from oossim_ros.blocks.robot.plant import Plant
+from oossim_ros.blocks.robot.plant import Plant, PlantOutputs
 from oossim_ros.blocks.robot.pushes import PushSchedule
 from oossim_ros.blocks.robot.safety import SafetyLimits
 from oossim_ros.blocks.twist_transport import com_to_sensor
@@ -49,6 +49,12 @@ class StepperConfig:
     lockstep_max_retries: int = 4
     watchdog_timeout: float = 1.0    # wall s without a valid command: protective stop
     realtime_max_catchup: int = 10   # realtime: most steps one tick may run
+
+
+def _rotate(r: list[float], v: list[float]) -> list[float]:
+    """R·v, R row-major (9)."""
+    return [r[0] * v[0] + r[1] * v[1] + r[2] * v[2], r[3] * v[0] + r[4] * v[1] + r[5] * v[2],
+            r[6] * v[0] + r[7] * v[1] + r[8] * v[2]]
 
 
 class StepperSink(Protocol):
@@ -88,12 +94,14 @@ class PlantStepper:
         self.depth = c.pipeline_depth if c.timing == 'lockstep' else 0
         self.k = 0                   # the plant's state (published)
         self.c = 0                   # commands 0 .. c−1 applied
-        self.held = np.zeros(6) if initial_command is None else np.asarray(initial_command, float)
+        self.held = [0.0] * 6 if initial_command is None else \
+            np.asarray(initial_command, float).tolist()
         self._held_stamp: int | None = None       # step of the last live command applied
-        self.push = np.zeros(6)                   # external wrench of the last period
-        self.pose: tuple[np.ndarray, np.ndarray] | None = None   # of the current state
-        self.contact = np.zeros(6)                # contact wrench of the current state
-        self._snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.push = [0.0] * 6                     # external wrench of the last period
+        self.out: PlantOutputs | None = None      # the current state's outputs
+        self.contact = [0.0] * 6                  # contact wrench of the current state
+        self._snapshots: dict[int, tuple[list[float], list[float]]] = {}
+        self._com = plant.payload.com.tolist()    # mock-up COM in S: the command's lever
         self._future: dict[int, np.ndarray] = {}  # lockstep: commands past a missing one
         self._newest: tuple[int, np.ndarray] | None = None   # realtime: newest command
         self.command_steps: dict[int, int] = {}   # state -> step of the command that led there
@@ -135,12 +143,12 @@ class PlantStepper:
         """The plant's outputs of state k (the current state) by topic, fields in LAYOUTS
         order: the loop's inputs first (ft_sensor and tdpa wait for them), then the
         record (ground truth: contacts + push, joints, the applied command's age)."""
-        pl = self.plant
-        pos, quat = self.pose                    # of state k, as the stepper took it
-        return {t.TCP_POSE: t.pose_fields(pos, quat), t.TCP_TWIST: pl.tcp_twist(),
-                t.TCP_ACCEL: pl.tcp_acceleration(), t.FT_RAW: pl.flange_wrench(),
-                t.PLANT_RECORD: [*(self.contact + self.push).tolist(),
-                                 *pl.joint_positions().tolist(), *pl.joint_velocities().tolist(),
+        o = self.out                             # of state k, as the stepper took it
+        w, x, y, z = o.quaternion
+        return {t.TCP_POSE: [*o.position, x, y, z, w], t.TCP_TWIST: o.twist,
+                t.TCP_ACCEL: o.acceleration, t.FT_RAW: o.flange_wrench,
+                t.PLANT_RECORD: [*(c + p for c, p in zip(self.contact, self.push)),
+                                 *o.joint_positions, *o.joint_velocities,
                                  (k - self.command_step(k)) * self.cfg.period]}
 
     # --- driving ----------------------------------------------------------------------------
@@ -224,11 +232,9 @@ class PlantStepper:
     def _snapshot(self) -> None:
         """What applying the command of the current state needs of it later (and what the
         node publishes of it: computed once)."""
-        pos, quat = self.plant.tcp_pose()
-        lever = rotation.to_matrix(quat) @ self.plant.payload.com
-        self.pose = (pos, quat)
-        self.contact = self.plant.contact_wrench_world()
-        self._snapshots[self.k] = (lever, self.contact)
+        o = self.out = self.plant.outputs()
+        self.contact = o.contact_wrench
+        self._snapshots[self.k] = (_rotate(o.rotation, self._com), self.contact)
 
     # The command's path to the plant (a plant of several robots overrides these four).
     def _violation(self, cmd: np.ndarray, dt: float, snapshot) -> str | None:
@@ -253,8 +259,10 @@ class PlantStepper:
         """Physics k → k+1 on the oldest pending command."""
         T = self.cfg.period
         self.sink.before_advance(self.k)
-        self.push = self.pushes.mean_over(self.k * T, T)
-        self.plant.set_external_wrench(self.push)
+        push = self.pushes.mean_over(self.k * T, T)
+        if push != self.push:
+            self.plant.set_external_wrench(push)
+        self.push = push
         self.plant.advance()
         self.k += 1
         self._snapshot()
@@ -290,7 +298,7 @@ class PlantStepper:
         if self.stop_cause is not None:
             cmd = self._ramp()
         self._command(cmd, snapshot)
-        self.held = np.asarray(cmd, float)
+        self.held = list(cmd)
         self.c = j + 1
         self._retries = 0
         self._last_progress = now

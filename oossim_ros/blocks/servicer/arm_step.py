@@ -49,8 +49,9 @@ def facility_orbit(mockup_com, mockup_size, bus_com, **masses) -> OrbitModel:
 
 
 class ServicerArmStep:
-    def __init__(self, p: dict, counters: dict):
-        self.p, self.counters = p, counters
+    def __init__(self, p: dict):
+        self.p = p
+        self.phase = 0
         self.orbit = facility_orbit(p['mockup_com'], p['mockup_size'], p['bus_com'])
         dt = p['control_period']
         self.params = CaptureParameters(dt=dt, approach_speed=p['approach_speed'],
@@ -65,8 +66,11 @@ class ServicerArmStep:
         self.servicer_base = pin.SE3(rpy_matrix(rpy), np.asarray(xyz, float))
         self.controller: CaptureController | None = None
 
+    def counters(self) -> dict[str, int]:
+        return {'phase': self.phase}
+
     def step(self, k: int, v: dict) -> dict:
-        state = v[ARM_STATE.name]
+        state = np.asarray(v[ARM_STATE.name], float)
         q, dq, s, ds = state[:7], state[7:14], state[14:16], state[16:18]
         if self.controller is None:          # q_d starts at the arm's first measured q
             latency, frames = self._camera_steps
@@ -80,5 +84,5 @@ class ServicerArmStep:
         client_in_bus = bus.actInv(se3(v[CLIENT_POSE.name]))
         ctl.plan(q, dq, self.camera.measure(client_in_bus))
         phase = CaptureController.PHASES.index(ctl.phase)
-        self.counters['phase'] = phase
+        self.phase = phase
         return {ARM_COMMAND: [*ctl.q_d.tolist(), ctl.s_d, ctl.s_d, float(phase)]}

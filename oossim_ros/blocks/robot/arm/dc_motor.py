@@ -138,18 +138,54 @@ def design_gains(p: MotorParams, inertia, bandwidth_hz, damping=0.8) -> tuple[np
 
 
 class DCMotorBank:
-    """n DC-motor joint drives with a PD voltage law; the electrical state is the current."""
+    """n DC-motor joint drives with a PD voltage law; the electrical state is the current.
+
+    ``drive`` is one physics substep (the law, then the electrical update) in scalar
+    form, per joint on Python floats: the per-step path. ``command_voltage`` and
+    ``advance`` are the same math on arrays, one stage each."""
 
     def __init__(self, params: MotorParams, kp, kd):
         self.p = params
-        n = params.n
-        self.kp = np.array(np.broadcast_to(np.asarray(kp, float), (n,)))
-        self.kd = np.array(np.broadcast_to(np.asarray(kd, float), (n,)))
-        self.current = np.zeros(n)
-        self.voltage = np.zeros(n)       # last commanded voltage (after the voltage limit)
+        n = self.n = params.n
+        self._i = [0.0] * n              # armature current per joint, A
+        self._v = [0.0] * n              # last commanded voltage (after the voltage limit)
         self.current_limited = np.zeros(n, bool)
         self.voltage_limited = np.zeros(n, bool)
         self.saturation_counts = {'voltage': 0, 'current': 0}   # substeps with any joint at it
+        p = params
+        self._ke_n = (p.emf_constant * p.gear_ratio).tolist()      # Ke·N: back-EMF per q̇
+        self._inv_r = (1.0 / p.resistance).tolist()
+        self._r = p.resistance.tolist()
+        self._gain = p.torque_gain.tolist()                        # η·N·Kt
+        self._vmax, self._imax = p.voltage_max.tolist(), p.current_max.tolist()
+        self._tau_e = p.electrical_time_constant.tolist()
+        self._visc, self._coul = p.viscous.tolist(), p.coulomb.tolist()
+        self._inv_vc = (1.0 / p.coulomb_velocity).tolist()
+        self._decay: dict[float, tuple[list[float], list[float]]] = {}
+        self.set_gains(kp, kd)
+
+    def set_gains(self, kp, kd) -> None:
+        """Kp [V/rad], Kd [V·s/rad] per joint (scalars broadcast)."""
+        n = self.n
+        self.kp = np.array(np.broadcast_to(np.asarray(kp, float), (n,)))
+        self.kd = np.array(np.broadcast_to(np.asarray(kd, float), (n,)))
+        self._kp, self._kd = self.kp.tolist(), self.kd.tolist()
+
+    @property
+    def current(self) -> np.ndarray:
+        return np.array(self._i)
+
+    @current.setter
+    def current(self, value) -> None:
+        self._i = np.broadcast_to(np.asarray(value, float), (self.n,)).tolist()
+
+    @property
+    def voltage(self) -> np.ndarray:
+        return np.array(self._v)
+
+    @voltage.setter
+    def voltage(self, value) -> None:
+        self._v = np.broadcast_to(np.asarray(value, float), (self.n,)).tolist()
 
     # --- control law ---------------------------------------------------------------------
     def command_voltage(self, q_d, qd_d, q, qd, v_ff=0.0) -> np.ndarray:
@@ -166,15 +202,27 @@ class DCMotorBank:
         p = self.p
         return p.viscous * qd + p.coulomb * np.tanh(qd / p.coulomb_velocity)
 
+    def friction_list(self, qd) -> list[float]:
+        """``friction`` of a sequence of joint speeds, as floats."""
+        return [b * w + c * math.tanh(w * s)
+                for b, c, s, w in zip(self._visc, self._coul, self._inv_vc, qd)]
+
     def joint_torque(self, qd) -> np.ndarray:
         """Instantaneous joint torque from the present current and joint speed."""
-        return self.p.torque_gain * self.current - self.friction(qd)
+        return np.array(self.joint_torque_list(np.asarray(qd, float).tolist()))
+
+    def joint_torque_list(self, qd) -> list[float]:
+        """``joint_torque`` of a sequence of joint speeds, as floats."""
+        return [g * i - f for g, i, f in zip(self._gain, self._i, self.friction_list(qd))]
 
     def holding_voltage(self, tau_joint) -> np.ndarray:
         """R·i of the steady current giving the motor-side joint torque ``tau_joint`` (the
         back-EMF part, Ke·N·q̇, is the law's velocity feed-forward)."""
         p = self.p
         return p.resistance * np.asarray(tau_joint) / p.torque_gain
+
+    def holding_voltage_list(self, tau_joint) -> list[float]:
+        return [r * t / g for r, t, g in zip(self._r, tau_joint, self._gain)]
 
     def set_current_for_torque(self, tau_joint, qd) -> None:
         """Electrical steady state that produces ``tau_joint`` (motor side, before friction
@@ -186,36 +234,86 @@ class DCMotorBank:
                                -p.voltage_max, p.voltage_max)
 
     # --- electrical integration ----------------------------------------------------------
+    def _factors(self, h: float) -> tuple[list[float], list[float]]:
+        """Per joint, x = h/τ_e: the decay e^{−x} of the current over h and the mean factor
+        (1 − e^{−x})/x (τ_e = 0: 0 and 0, the current jumps to its steady value)."""
+        f = self._decay.get(h)
+        if f is None:
+            decay, frac = [], []
+            for tau in self._tau_e:
+                if tau > 0:
+                    x = h / tau
+                    decay.append(math.exp(-x))
+                    frac.append(-math.expm1(-x) / x)
+                else:
+                    decay.append(0.0)
+                    frac.append(0.0)
+            f = self._decay[h] = (decay, frac)
+        return f
+
+    def drive(self, q_d, qd_d, q, qd, v_ff, h: float) -> list[float]:
+        """One substep h of every joint: V = Ke·N·q̇_d + Kp·(q_d − q) + Kd·(q̇_d − q̇) + V_ff
+        within ±V_max, then the current over h with V and q̇ held (``advance``); returns
+        the mean joint torque over h. Sequences of floats in, floats out."""
+        decay, frac = self._factors(h)
+        volts, torques = self._v, []
+        v_lim = i_lim = False
+        for j in range(self.n):
+            w = qd[j]
+            v = (self._ke_n[j] * qd_d[j] + self._kp[j] * (q_d[j] - q[j])
+                 + self._kd[j] * (qd_d[j] - w) + v_ff[j])
+            vmax = self._vmax[j]
+            if v > vmax or v < -vmax:
+                v = vmax if v > 0 else -vmax
+                v_lim = True
+            volts[j] = v
+            iss = (v - self._ke_n[j] * w) * self._inv_r[j]       # steady current
+            i0 = self._i[j]
+            i_end = iss + (i0 - iss) * decay[j]
+            i_mean = iss + (i0 - iss) * frac[j]
+            if abs(i_end) > self._imax[j]:
+                i_lim = True
+                i_end, i_mean = self._limited(j, i0, iss, i_end, h)
+            self._i[j] = i_end
+            torques.append(self._gain[j] * i_mean
+                           - (self._visc[j] * w + self._coul[j] * math.tanh(w * self._inv_vc[j])))
+        if v_lim:
+            self.saturation_counts['voltage'] += 1
+        if i_lim:
+            self.saturation_counts['current'] += 1
+        return torques
+
+    def _limited(self, j: int, i0: float, iss: float, i_free: float, h: float
+                 ) -> tuple[float, float]:
+        """(end, mean) current of joint j over h when the free response (ending at
+        ``i_free``) crosses ±I_max: it follows the response to the limit at t*, then holds."""
+        lim = math.copysign(self._imax[j], i_free)
+        tau = self._tau_e[j]
+        ratio = (lim - iss) / (i0 - iss) if i0 != iss else 0.0
+        ts = -tau * math.log(ratio) if tau > 0 and 0 < ratio <= 1 else 0.0
+        ts = min(max(ts, 0.0), h)
+        part = iss * ts + (i0 - iss) * tau * -math.expm1(-ts / tau) if ts > 0 else 0.0
+        return lim, (part + lim * (h - ts)) / h
+
     def advance(self, voltage, qd, h: float) -> np.ndarray:
         """Integrate the armature current over h with V and ω_m = N·q̇ held; return the mean
         joint torque over h (motor minus friction at ``qd``)."""
-        p = self.p
-        i0 = self.current
-        iss = (np.asarray(voltage) - p.emf_constant * p.gear_ratio * qd) / p.resistance
-        tau_e = p.electrical_time_constant
-        with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-            x = np.where(tau_e > 0, h / np.where(tau_e > 0, tau_e, 1.0), np.inf)
-            decay = np.exp(-x)
-            frac = np.where(np.isfinite(x), -np.expm1(-x) / x, 0.0)   # (1 − e^{−x})/x
-        i_end = iss + (i0 - iss) * decay
-        i_mean = iss + (i0 - iss) * frac
-        imax = p.current_max
-        over = np.abs(i_end) > imax
+        volt = np.broadcast_to(np.asarray(voltage, float), (self.n,)).tolist()
+        w = np.broadcast_to(np.asarray(qd, float), (self.n,)).tolist()
+        decay, frac = self._factors(h)
+        over = np.zeros(self.n, bool)
+        mean = []
+        for j in range(self.n):
+            iss = (volt[j] - self._ke_n[j] * w[j]) * self._inv_r[j]
+            i0 = self._i[j]
+            i_end = iss + (i0 - iss) * decay[j]
+            i_mean = iss + (i0 - iss) * frac[j]
+            if abs(i_end) > self._imax[j]:
+                over[j] = True
+                i_end, i_mean = self._limited(j, i0, iss, i_end, h)
+            self._i[j] = i_end
+            mean.append(i_mean)
         self.current_limited = over
         if over.any():
             self.saturation_counts['current'] += 1
-            lim = np.sign(i_end) * imax
-            # time t* at which the free response reaches the limit (i0 is within it)
-            with np.errstate(divide='ignore', invalid='ignore'):
-                ratio = (lim - iss) / (i0 - iss)
-                ts = np.where((tau_e > 0) & (ratio > 0) & (ratio <= 1),
-                              -tau_e * np.log(np.where(ratio > 0, ratio, 1.0)), 0.0)
-                ts = np.clip(ts, 0.0, h)
-                part = np.where(ts > 0, iss * ts + (i0 - iss) * tau_e * -np.expm1(-ts / np.where(
-                    tau_e > 0, tau_e, 1.0)), 0.0)
-            mean_lim = (part + lim * (h - ts)) / h
-            i_mean = np.where(over, mean_lim, i_mean)
-            i_end = np.where(over, lim, i_end)
-        self.current = i_end
-        return p.torque_gain * i_mean - self.friction(qd)
-
+        return np.array([g * i for g, i in zip(self._gain, mean)]) - self.friction(np.array(w))

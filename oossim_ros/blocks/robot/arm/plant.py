@@ -27,7 +27,8 @@ from oossim_ros.blocks.robot.arm.description import GRAVITY, ArmDescription
 from oossim_ros.blocks.robot.arm.dc_motor import DCMotorBank, MotorParams, design_gains, kr120_motor_params
 from oossim_ros.blocks.robot.latency import LatencyFifo
 from oossim_ros.blocks.robot.mujoco_mockup import FACE_CONTACTS, MujocoMockup
-from oossim_ros.blocks.robot.plant import Plant, as_twist, as_vector, mockup_payload
+from oossim_ros.blocks.robot.plant import (Plant, PlantOutputs, as_twist, as_vector, mockup_payload,
+                                          twist_floats)
 from oossim_ros.config.blocks import ArmConfig
 
 CONTACT_IMPEDANCE = 1e-4         # constant solimp d of the MuJoCo wall contact (see below)
@@ -164,13 +165,13 @@ class _PinocchioPhysics(_Physics):
         return pin.aba(m, d, self.q, self.v, tau, self._fext)
 
     def integrate(self, tau, h) -> None:
-        a = self._accel(tau)
+        a = self._accel(np.asarray(tau, float))
         self.v = self.v + h * a
         self.q = self.q + h * self.v
 
     def forward(self, tau) -> None:
         m, d = self.model, self.data
-        self._a = np.array(self._accel(tau))
+        self._a = np.array(self._accel(np.asarray(tau, float)))
         pin.forwardKinematics(m, d, self.q, self.v, self._a)
         pin.updateFramePlacement(m, d, self._fid)
         o_s = d.oMf[self._fid]
@@ -267,6 +268,12 @@ class ArmPlant(Plant):
         self._lo = lower + self.joint_margin
         self._hi = upper - self.joint_margin
         self._qd_max = qd_lim * self.velocity_scale
+        self._lo_list, self._hi_list = self._lo.tolist(), self._hi.tolist()
+        self._qd_max_list = self._qd_max.tolist()
+        self._ws_lo, self._ws_hi = self.workspace_min.tolist(), self.workspace_max.tolist()
+        # IK work arrays: pose error, Js·Jsᵀ, its Cholesky factor, A⁻¹·e
+        self._e, self._y = np.zeros(6), np.zeros(6)
+        self._jjt, self._chol = np.zeros((6, 6)), np.zeros((6, 6))
 
         # controller model (nominal payload = the true one), Pinocchio
         self._cm = pin.buildModelFromXML(d.urdf())
@@ -365,41 +372,61 @@ class ArmPlant(Plant):
                              f'stopped at q = {np.round(np.degrees(q), 2).tolist()} deg)')
         return q
 
-    def _ik_step(self, q: np.ndarray, p_d: np.ndarray, r_d: np.ndarray) -> tuple[np.ndarray, bool]:
-        """One DLS step from target q toward the set-point; (q_new, exact)."""
-        j = self._jacobian(q)
-        js = self._scaled(j)
-        e = self._pose_error(p_d, r_d, None)
-        w = self._manipulability(j)
+    def _ik_step(self, q, p_d, r_d: np.ndarray) -> tuple[list[float], bool]:
+        """One DLS step from target q toward the set-point; (q_new, exact). Fast path:
+        Cholesky of A = Js·Jsᵀ (|det Js| = Π diag L: the manipulability) reused for
+        Δq = Jsᵀ·A⁻¹·e when no damping is needed and no limit is hit."""
+        js = self._scaled(self._jacobian(np.array(q)))
+        o = self._cd.oMf[self._cfid]
+        t = o.translation
+        rot_err = pin.log3(r_d @ o.rotation.T)
+        e = self._e
+        e[0], e[1], e[2] = p_d[0] - t[0], p_d[1] - t[1], p_d[2] - t[2]
+        e[3:] = ANGULAR_SCALE * rot_err
+        a, chol = self._jjt, self._chol
+        mujoco.mju_mulMatMatT(a, js, js)
+        chol[:] = a
+        mujoco.mju_cholFactor(chol, 0.0)
+        w = float(np.prod(chol.diagonal()))
         lam2 = 0.0
         if w < self._w0:
             lam2 = self.ik_damping ** 2 * (1.0 - (w / self._w0) ** 2)
             self.limit_events['singularity'] += 1
-        dq = js.T @ np.linalg.solve(js @ js.T + lam2 * np.eye(6), e)
+            chol[:] = a
+            chol.flat[::7] += lam2
+            mujoco.mju_cholFactor(chol, 0.0)
+        y = self._y
+        mujoco.mju_cholSolve(y, chol, e)
+        dq = (js.T @ y).tolist()
+        q_new = [x + d for x, d in zip(q, dq)]
         exact = lam2 == 0.0
-        q_new = q + dq
+        if any(x < a or x > b for x, a, b in zip(q_new, self._lo_list, self._hi_list)):
+            q_new = self._limited_ik(np.array(q), np.array(q_new), js, e.copy()).tolist()
+            exact = False
+        T = self.control_period
+        ratio = max(abs(b - a) / (m * T) for a, b, m in zip(q, q_new, self._qd_max_list))
+        if ratio > 1.0:
+            self.limit_events['joint_velocity'] += 1
+            q_new = [a + (b - a) / ratio for a, b in zip(q, q_new)]
+            exact = False
+        return q_new, exact
+
+    def _limited_ik(self, q: np.ndarray, q_new: np.ndarray, js: np.ndarray,
+                    e: np.ndarray) -> np.ndarray:
+        """Clip the joints past their limits and re-solve the others (least squares)."""
         free = np.ones(6, bool)
-        for _ in range(6):                      # clip at the limits, re-solve the others
+        for _ in range(6):
             out = free & ((q_new < self._lo) | (q_new > self._hi))
             if not out.any():
                 break
-            exact = False
             self.limit_events['joint_position'] += 1
             q_new[out] = np.clip(q_new[out], self._lo[out], self._hi[out])
             free &= ~out
             if not free.any():
                 break
             rest = e - js[:, ~free] @ (q_new[~free] - q[~free])
-            sub = js[:, free]
-            q_new[free] = q[free] + np.linalg.lstsq(sub, rest, rcond=None)[0]
-        q_new = np.clip(q_new, self._lo, self._hi)
-        dq = q_new - q
-        ratio = float(np.max(np.abs(dq) / (self._qd_max * self.control_period)))
-        if ratio > 1.0:
-            self.limit_events['joint_velocity'] += 1
-            q_new = q + dq / ratio
-            exact = False
-        return q_new, exact
+            q_new[free] = q[free] + np.linalg.lstsq(js[:, free], rest, rcond=None)[0]
+        return np.clip(q_new, self._lo, self._hi)
 
     # --- start / reset ------------------------------------------------------------------
     def _start(self, q: np.ndarray, qd: np.ndarray) -> None:
@@ -417,12 +444,12 @@ class ArmPlant(Plant):
             q_t = self._solve_ik(p_d, r_d, q + qd * n * T) if n else q.copy()
         else:
             p_d, r_d, q_t = p, r, q.copy()
-        self._p_d, self._r_d, self._q_t = p_d, r_d, q_t
-        rate = (q_t - q) / (n * T) if n else qd.copy()
+        self._p_d, self._r_d, self._q_t = p_d.tolist(), r_d, q_t.tolist()
+        rate = ((q_t - q) / (n * T) if n else qd).tolist()
         self.fifo = LatencyFifo(n)
-        self.fifo.fill_with([(q + (q_t - q) * (j / n), rate) for j in range(n)])
-        self._servo_target = (q.copy(), qd.copy())
-        self.physics.forward(self.motors.joint_torque(qd))
+        self.fifo.fill_with([((q + (q_t - q) * (j / n)).tolist(), rate) for j in range(n)])
+        self._servo_target = (q.tolist(), qd.tolist())
+        self.physics.forward(self.motors.joint_torque_list(qd.tolist()))
 
     def _check_servo_stability(self, mass: np.ndarray) -> None:
         """The sampled servo loop (linearised at the initial pose: motor, exact electrical
@@ -472,28 +499,29 @@ class ArmPlant(Plant):
                              f'{np.round(self._qd_max, 3).tolist()}')
         self._start(q, qd)
 
-    def servo_substeps(self, q_s: np.ndarray, qd_s: np.ndarray):
-        """The servos over one period from target q_s at rate qd_s: yields the joint torque
-        of each physics substep (the caller integrates it, h = T/substeps), then counts the
-        period. A shared world (``servicer.hall_plant``) steps several of these together."""
-        ph, bank, h = self.physics, self.motors, self._h
-        tau_ff = np.zeros(6)
+    def servo_substeps(self, q_s, qd_s):
+        """The servos over one period from target q_s at rate qd_s (float sequences):
+        yields the joint torques of each physics substep (the caller integrates them,
+        h = T/substeps), then counts the period. A shared world (``servicer.hall_plant``)
+        steps several of these together."""
+        ph, bank, h, T = self.physics, self.motors, self._h, self.control_period
+        tau_ff = [0.0] * 6
         if self.gravity_feedforward:
-            tau_ff += pin.computeGeneralizedGravity(self._cm, self._cd, q_s + qd_s * 0.5 *
-                                                    self.control_period)
+            mid = np.array([q + w * 0.5 * T for q, w in zip(q_s, qd_s)])
+            tau_ff = pin.computeGeneralizedGravity(self._cm, self._cd, mid).tolist()
         if self.friction_feedforward:
-            tau_ff += bank.friction(qd_s)
-        v_ff = bank.holding_voltage(tau_ff)
+            tau_ff = [a + b for a, b in zip(tau_ff, bank.friction_list(qd_s))]
+        v_ff = bank.holding_voltage_list(tau_ff)
         for j in range(self.substeps):
-            q, v = np.array(ph.q), np.array(ph.v)
-            volt = bank.command_voltage(q_s + qd_s * (j * h), qd_s, q, v, v_ff)
-            yield bank.advance(volt, v, h)
-        self._servo_target = (q_s + qd_s * self.control_period, qd_s)
+            t = j * h
+            yield bank.drive([q + w * t for q, w in zip(q_s, qd_s)], qd_s, ph.q.tolist(),
+                             ph.v.tolist(), v_ff, h)
+        self._servo_target = ([q + w * T for q, w in zip(q_s, qd_s)], list(qd_s))
         self._k += 1
 
-    def output_torque(self) -> np.ndarray:
+    def output_torque(self) -> list[float]:
         """The motors' joint torque at the present velocity (the outputs' forward pass)."""
-        return self.motors.joint_torque(np.array(self.physics.v))
+        return self.motors.joint_torque_list(self.physics.v.tolist())
 
     def _servo_period(self, q_s: np.ndarray, qd_s: np.ndarray) -> None:
         """Run the servos and physics for one period from target q_s at rate qd_s."""
@@ -511,20 +539,21 @@ class ArmPlant(Plant):
         """The controller takes the command twist of S for its next period: set-point, IK
         step, joint target into the latency FIFO (the servos get it ``latency_periods``
         advances later). Depends on the commands only, never on the measured state."""
-        cmd = as_twist('cmd_twist6', cmd_twist6)
+        c = twist_floats('cmd_twist6', cmd_twist6)
         T = self.control_period
-        p_d = self._p_d + cmd[:3] * T
-        r_d = _exp_so3(cmd[3:] * T) @ self._r_d
-        clipped = np.clip(p_d, self.workspace_min, self.workspace_max)
-        if np.any(clipped != p_d):
+        p_d = [self._p_d[0] + c[0] * T, self._p_d[1] + c[1] * T, self._p_d[2] + c[2] * T]
+        r_d = _exp_so3(np.array((c[3] * T, c[4] * T, c[5] * T))) @ self._r_d
+        lo, hi = self._ws_lo, self._ws_hi
+        if any(x < a or x > b for x, a, b in zip(p_d, lo, hi)):
             self.limit_events['workspace'] += 1
-            p_d = clipped
+            p_d = [min(max(x, a), b) for x, a, b in zip(p_d, lo, hi)]
         q_old = self._q_t
         q_new, exact = self._ik_step(q_old, p_d, r_d)
         if not exact:                      # the set-point follows what is achievable
-            p_d, r_d = self._fk(q_new)
+            p_d, r_d = self._fk(np.array(q_new))
+            p_d = p_d.tolist()
         self._p_d, self._r_d, self._q_t = p_d, r_d, q_new
-        self.fifo.append((q_old, (q_new - q_old) / T))
+        self.fifo.append((q_old, [(b - a) / T for a, b in zip(q_old, q_new)]))
 
     def advance(self) -> None:
         """Run the servos and physics for one period on the oldest FIFO target."""
@@ -541,9 +570,10 @@ class ArmPlant(Plant):
         clipped = np.clip(qt, self._lo, self._hi)
         if np.any(clipped != qt):
             self.limit_events['joint_position'] += 1
-        self._q_t = clipped
-        self._p_d, self._r_d = self._fk(clipped)
-        q_s, qd_s = self.fifo.push((clipped, qdt))
+        self._q_t = clipped.tolist()
+        p_d, self._r_d = self._fk(clipped)
+        self._p_d = p_d.tolist()
+        q_s, qd_s = self.fifo.push((self._q_t, qdt.tolist()))
         self._servo_period(q_s, qd_s)
 
     def set_contact(self, stiffness: float, damping: float) -> None:
@@ -564,7 +594,7 @@ class ArmPlant(Plant):
 
     def joint_targets(self) -> tuple[np.ndarray, np.ndarray]:
         """Servo target at the end of the last period (after the latency) and its rate."""
-        return self._servo_target[0].copy(), self._servo_target[1].copy()
+        return np.array(self._servo_target[0]), np.array(self._servo_target[1])
 
     def motor_currents(self) -> np.ndarray:
         return self.motors.current.copy()
@@ -576,6 +606,10 @@ class ArmPlant(Plant):
         p, r = self.physics.sensor_pose()
         return p, rotation.from_matrix(r)
 
+    def outputs(self) -> PlantOutputs:
+        fast = getattr(self.physics, 'outputs', None)       # the MuJoCo back-end's
+        return fast() if fast is not None else super().outputs()
+
     def tcp_twist(self) -> np.ndarray:
         return self.physics.tcp_twist()
 
@@ -585,7 +619,7 @@ class ArmPlant(Plant):
 
     def setpoint_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Integrated Cartesian set-point of S: position (3,) m, quaternion w, x, y, z."""
-        return self._p_d.copy(), rotation.from_matrix(self._r_d)
+        return np.array(self._p_d), rotation.from_matrix(self._r_d)
 
     def flange_wrench(self) -> np.ndarray:
         return self.physics.flange_wrench()
