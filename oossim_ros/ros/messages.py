@@ -5,6 +5,7 @@ the hot path. Input validity checks."""
 from __future__ import annotations
 
 import importlib
+import math
 
 from oossim_ros.wire import cdr, topics
 
@@ -19,9 +20,9 @@ def message_class(type_name: str):
 
 
 def valid(values) -> bool:
-    """Finite and of sane magnitude: anything else is rejected, never integrated
-    (NaN compares false, so one comparison covers NaN, ±Inf and the magnitude)."""
-    return all(-MAX_ABS < x < MAX_ABS for x in values)
+    """Finite and of sane magnitude: anything else is rejected, never integrated (a NaN
+    or ±Inf makes the sum non-finite; min and max bound the magnitude)."""
+    return -MAX_ABS < min(values) and max(values) < MAX_ABS and math.isfinite(sum(values))
 
 
 def read(data: bytes, type_name: str) -> cdr.Stamped:

@@ -42,14 +42,17 @@ def _stamped_struct(frame_bytes: int, n_values: int, endian: str = '<') -> struc
     return struct.Struct(f'{endian}4xiII{frame_bytes}s{_pad8(12 + frame_bytes)}x{n_values}d')
 
 
+@lru_cache(maxsize=256)
+def _encoder(frame_id: str, n_values: int):
+    """(struct with the encapsulation header, frame bytes) of one frame and field count."""
+    frame = frame_id.encode() + b'\0'
+    return (struct.Struct(f'<4siII{len(frame)}s{_pad8(12 + len(frame))}x{n_values}d'), frame)
+
+
 def encode_stamped(stamp_ns: int, frame_id: str, values: Sequence[float]) -> bytes:
     sec, nsec = divmod(int(stamp_ns), _NS)
-    frame = frame_id.encode() + b'\0'
-    st = _stamped_struct(len(frame), len(values))
-    buf = bytearray(st.size)
-    st.pack_into(buf, 0, sec, nsec, len(frame), frame, *values)
-    buf[:4] = ENCAPSULATION_LE
-    return bytes(buf)
+    st, frame = _encoder(frame_id, len(values))
+    return st.pack(ENCAPSULATION_LE, sec, nsec, len(frame), frame, *values)
 
 
 def decode_stamped(data: bytes, n_values: int) -> Stamped:

@@ -4,15 +4,15 @@ Names are relative (no leading slash) so that a namespace moves the whole graph;
 only ``/clock`` is absolute, as ROS sim time requires.
 """
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 FRAME_WORLD = 'world'          # inertial frame: linear and angular axes of twists and wrenches
 FRAME_SENSOR = 'ft_sensor'     # FT sensor frame on the flange (raw wrench)
 FRAME_SATELLITE = 'satellite'  # body frame of the simulated satellite
 
 
-@dataclass(frozen=True)
-class Topic:
+class Topic(NamedTuple):
+    """A topic (a tuple: hashed in C, it keys the per-step dictionaries)."""
     name: str
     type: str          # ROS type name, pkg/msg/Type
     latched: bool = False  # transient_local (late joiners get the last sample)
