@@ -481,10 +481,10 @@ def _timings(a, bag_dir: Path, minutes: float | None) -> int:
         minutes = steps / 60_000.0
         print(f'bag {bag_dir}: {ours_n:,} messages, {size / 1e6:.1f} MB, '
               f'{steps:,} clock steps ({minutes:.2f} min at 1 kHz)')
-    from oossim_ros.wire import bag_reader
     from oossim_ros.wire.bag_reader import FIXED_LAYOUT
+    from oossim_ros.wire.bag_reader.chunks import WORKERS
     rows = [_row('bag_reader: read_bag + values()', ours_n, ours_s,
-                 f'CPU {ours_cpu:.2f} s (main + {bag_reader._WORKERS} decompression threads)')]
+                 f'CPU {ours_cpu:.2f} s (main + {WORKERS} decompression threads)')]
     if bag.notes:
         print('  notes:', *bag.notes, sep='\n    ')
     m_n = 0
