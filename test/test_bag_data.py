@@ -640,3 +640,25 @@ def test_benchmark_cli_runs(tmp_path):
     assert 'goal: 10-min 1 kHz bag analysed in < 30 s: ' in out
     assert '0 mismatches' in out and 'CDR check' in out
     assert read_bag(keep).count('/clock') == 1200
+
+
+def test_reader_modules_import_no_ros_nor_each_others_private_names():
+    """The reader package's layering: no ROS imports, and no module reaches a private name
+    (``_x``) of another: imports and attribute access other than on ``self``."""
+    import ast
+    ros = ('rclpy', 'rosbag2_py', 'rosidl_runtime_py', 'geometry_msgs', 'std_msgs',
+           'diagnostic_msgs', 'sensor_msgs', 'rosgraph_msgs', 'builtin_interfaces')
+    modules = sorted((ROOT / 'oossim_ros' / 'wire' / 'bag_reader').glob('*.py'))
+    assert {p.stem for p in modules} >= {'records', 'chunks', 'fixed_layout', 'bag_data'}
+    for path in modules:
+        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in node.names]
+                top = [node.module] if isinstance(node, ast.ImportFrom) else names
+                assert not any((m or '').split('.')[0] in ros for m in top), (path.name, top)
+                if isinstance(node, ast.ImportFrom):
+                    assert not any(n.startswith('_') for n in names), (path.name, names)
+            elif (isinstance(node, ast.Attribute) and node.attr.startswith('_')
+                  and not node.attr.startswith('__')):
+                assert isinstance(node.value, ast.Name) and node.value.id == 'self', \
+                    (path.name, node.lineno, node.attr)
