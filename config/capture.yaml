@@ -75,4 +75,3 @@ robot_plant:
     servicer_initial_position: [1.35, 0.0, 1.5]
     servicer_bus_com: [0.0, 0.0, 0.6]
     arm_initial_joints: [0.27665, -0.89916, 0.05726, 1.81901, 0.39605, 0.92494, -0.20853, 0.04, 0.04]
-    wait_for_nodes: ft_sensor,satellite_dynamics,delay_channel,tdpa,servicer_arm,recorder

@@ -11,7 +11,9 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from oossim_ros.wire import topics as t
-from oossim_ros.wire.topics import FRAME_SENSOR, FRAME_WORLD, Topic
+from oossim_ros.wire.topics import FRAME_SENSOR, FRAME_WORLD, SERVICER, Topic
+
+SERVICER_PARAM = 'servicer'    # the graph-wide parameter that adds the servicer side
 
 
 @dataclass(frozen=True)
@@ -34,8 +36,6 @@ class Port:
         name, eq, value = self.when.partition('=')
         return params.get(name) == value if eq else bool(params.get(name))
 
-
-SERVICER = 'servicer'
 
 
 def _s(topic: Topic) -> Topic:
@@ -76,15 +76,15 @@ BLOCKS: tuple[Block, ...] = (
           outputs=(Port(t.TDPA_TWIST), Port(t.TDPA_RECORD))),
     Block('robot_plant',
           # the hall (graph-wide 'servicer'): the command is the three of a step, in order
-          inputs=(Port(t.TDPA_TWIST), Port(_s(t.TDPA_TWIST), when='servicer'),
-                  Port(_s(t.ARM_COMMAND), when='servicer')),
+          inputs=(Port(t.TDPA_TWIST), Port(_s(t.TDPA_TWIST), when=SERVICER_PARAM),
+                  Port(_s(t.ARM_COMMAND), when=SERVICER_PARAM)),
           outputs=(Port(t.FT_RAW, FRAME_SENSOR), Port(t.TCP_POSE), Port(t.TCP_TWIST),
                    Port(t.TCP_ACCEL), Port(t.PLANT_RECORD),
-                   Port(_s(t.ARM_STATE), when='servicer'),
-                   Port(_s(t.FT_RAW), FRAME_SENSOR, when='servicer'),
-                   Port(_s(t.TCP_POSE), when='servicer'), Port(_s(t.TCP_TWIST), when='servicer'),
-                   Port(_s(t.TCP_ACCEL), when='servicer'),
-                   Port(_s(t.PLANT_RECORD), when='servicer'),
+                   Port(_s(t.ARM_STATE), when=SERVICER_PARAM),
+                   Port(_s(t.FT_RAW), FRAME_SENSOR, when=SERVICER_PARAM),
+                   Port(_s(t.TCP_POSE), when=SERVICER_PARAM), Port(_s(t.TCP_TWIST), when=SERVICER_PARAM),
+                   Port(_s(t.TCP_ACCEL), when=SERVICER_PARAM),
+                   Port(_s(t.PLANT_RECORD), when=SERVICER_PARAM),
                    Port(t.ROBOT_STATUS, per_step=False), Port(t.CLOCK))),
 )
 # The capture's servicer side (graph-wide parameter 'servicer'): the chain's blocks again,
@@ -116,11 +116,11 @@ def _unique(seq):
 # Every topic the graph publishes (the recorder's default list) and those published once
 # per step (lockstep) in every configuration (delay/wrench only with the measurement path).
 ALL: list[Topic] = _unique([p.topic for b in BLOCKS for p in b.outputs
-                            if p.when != 'servicer'] + list(NODE_TOPICS))
+                            if p.when != SERVICER_PARAM] + list(NODE_TOPICS))
 PER_STEP: list[Topic] = _unique(p.topic for b in BLOCKS for p in b.outputs
                                 if p.per_step and not p.when)
 ANY_STEP: list[Topic] = _unique(p.topic for b in BLOCKS for p in b.outputs
-                                if p.per_step and p.when != 'servicer')
+                                if p.per_step and p.when != SERVICER_PARAM)
 
 
 def graph(servicer: bool = False) -> list[tuple[str, Block, str]]:
@@ -150,11 +150,11 @@ def recorded(servicer: bool = False) -> list[Topic]:
 def recorded_per_step(servicer: bool = False) -> list[Topic]:
     """The recorded topics published once per step (the recorder drops repeats of them)."""
     return _unique(resolved(p.topic, ns) for _, b, ns in graph(servicer) for p in b.outputs
-                   if p.per_step and (servicer or p.when != 'servicer'))
+                   if p.per_step and (servicer or p.when != SERVICER_PARAM))
 
 
 # what the capture's nodes are started with besides the blocks' defaults
-SERVICER_SETTINGS = {PLANT: {'servicer': True}, f'{SERVICER}/ft_sensor': {'arm_payload': True}}
+SERVICER_SETTINGS = {PLANT: {SERVICER_PARAM: True}, f'{SERVICER}/ft_sensor': {'arm_payload': True}}
 
 
 def consumers(params_by_node: Mapping[str, Mapping[str, Any]] = {},

@@ -8,7 +8,8 @@ import pytest
 
 from oossim_ros.blocks.robot.arm.plant import ArmPlant
 from oossim_ros.blocks.robot.carrier import CarrierPlant
-from oossim_ros.blocks.robot.stepper import PlantStepper, StepperConfig
+from oossim_ros.blocks.robot.command_path import RobotCommandPath
+from oossim_ros.runner.plant_stepper import PlantStepper, StepperConfig
 from oossim_ros.blocks.robot.pushes import PushSchedule
 from oossim_ros.blocks.robot.safety import SafetyLimits
 
@@ -57,7 +58,8 @@ def loop_command(state: np.ndarray) -> np.ndarray:
 
 def make(plant, depth=0, steps=60, timing='lockstep', **cfg):
     sink = Sink()
-    s = PlantStepper(plant, PushSchedule([0.01, 0.02, 5, 0, 0, 0, 0, 0]), LIMITS,
+    s = PlantStepper(plant, RobotCommandPath(plant, LIMITS),
+                     PushSchedule([0.01, 0.02, 5, 0, 0, 0, 0, 0]),
                      StepperConfig(T, steps, timing, depth, **cfg), sink,
                      initial_command=TWIST0)
     sink.stepper = s

@@ -27,8 +27,8 @@ from oossim_ros.blocks.servicer.hall_plant import ARM_PERIOD
 from oossim_ros.blocks.servicer.impedance import JointImpedance
 from oossim_ros.blocks.servicer.orbit import OrbitModel
 from oossim_ros.wire import topics as t
+from oossim_ros.wire.topics import SERVICER
 
-SERVICER = 'servicer'
 TOPICS = (t.SAT_POSE, t.SAT_TWIST, t.within(SERVICER, t.SAT_POSE),
           t.within(SERVICER, t.SAT_TWIST), t.within(SERVICER, t.ARM_STATE), t.FT_WRENCH)
 

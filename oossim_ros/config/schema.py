@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from oossim_ros import loop
 
 DOUBLE, INT, BOOL, STRING = 'double', 'int', 'bool', 'string'
 DOUBLE_ARRAY = 'double_array'
@@ -153,9 +152,13 @@ TIMING = _s('timing', 'lockstep', 'lockstep: the plant steps when the command of
             ['lockstep', 'realtime'])
 # Graph-wide: one value for the whole graph (the scenario's '/**' section, --rate, --seed,
 # --timing), declared by every node; a node whose value differs from another's is refused.
-SERVICER = _b('servicer', False, "the capture's graph: the servicer side (its chain under the "
+SERVICER_GRAPH = _b('servicer', False, "the capture's graph: the servicer side (its chain under the "
               "namespace servicer/, servicer_arm) runs too, the plant is the hall")
-GRAPH = [CONTROL_PERIOD, SEED, TIMING, SERVICER]
+PLAYOUT = _i('playout_periods', 2, 'realtime: the playout point A: at step j the plant applies '
+             'the command stamped j - A (the newest before it if that has not come) and the '
+             'delay channel takes A off the configured delay, so the loop delay is exact '
+             'while the transport lag is below A*T', 0, 1000)
+GRAPH = [CONTROL_PERIOD, SEED, TIMING, SERVICER_GRAPH, PLAYOUT]
 GRAPH_NAMES = frozenset(s.name for s in GRAPH)
 INPUT_DEPTH = _i('input_depth', 0, 'history depth of the loop inputs; 0: by the timing, 100 in '
                  'lockstep (every step kept) and 1 in realtime (only the newest: no backlog, '
@@ -343,8 +346,8 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _d('stop_angular_deceleration', 1.0, 'protective stop: angular deceleration', 1e-3, 100,
            'rad/s^2'),
         _d('startup_timeout', 30.0, 'wall time to wait for the rest of the graph', 0.1, 600, 's'),
-        _s('wait_for_nodes', ','.join(loop.peers(loop.PLANT) + ['recorder']),
-           'comma-separated node names to wait for before step 0 (empty: none)'),
+        _s('wait_for_nodes', 'graph', "comma-separated node names to wait for before step 0 "
+           "('graph': the loop's other nodes and the recorder; empty: none)"),
         _v('initial_twist', [0.0] * 6, 'initial twist of the mock-up COM: linear velocity '
            '(world), angular velocity (world axes); the run starts in steady motion', -100, 100),
         MOCKUP_MASS, MOCKUP_INERTIA, MOCKUP_COM, MOCKUP_SIZE, PLANT_INITIAL_POSITION,

@@ -1,9 +1,9 @@
 """robot_plant: the facility's robot carrying the mock-up; owns simulated time.
 
-The stepping (lockstep sequential or pipelined, realtime on the wall clock, re-sends,
-watchdog, protective stop) is ``blocks.robot.stepper.PlantStepper``, built by
-``blocks.robot.step.robot_stepper``; this node wires the command topic, the clock ticks
-and the state topics to it and gates the start on the graph being complete.
+The stepping (lockstep sequential or pipelined, realtime on the wall clock with its
+playout point, re-sends, watchdog, protective stop) is ``runner.plant_stepper``, the
+plant ``blocks.robot.step``; this node wires the command topics, the clock ticks and the
+state topics to it and gates the start on the graph being complete.
 """
 
 import time
@@ -15,11 +15,19 @@ from oossim_ros import loop
 from oossim_ros.wire import cdr, topics
 from oossim_ros.wire.stamp_sync import StampSync
 
-from oossim_ros.blocks.robot.step import robot_stepper
+from oossim_ros.runner.plant_stepper import robot_stepper
 from oossim_ros.ros import messages
 from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
 from oossim_ros.ros.middleware.startup import SETTLE_S, StartupGate
 
+
+
+def _waited_for(p: dict) -> list[str]:
+    """The nodes the plant waits for before step 0 (``wait_for_nodes``)."""
+    if p['wait_for_nodes'] == 'graph':
+        names = [b.node for _, b, _ in loop.graph(p['servicer']) if b.node != loop.PLANT]
+        return list(dict.fromkeys(names)) + ['recorder']
+    return [n.strip() for n in p['wait_for_nodes'].split(',') if n.strip()]
 
 
 class RobotPlantNode(OossimNode):
@@ -46,7 +54,7 @@ class RobotPlantNode(OossimNode):
         # step 0 once the graph is matched (middleware.startup); composed: every port is
         # in this process, wired before the first spin
         self._gate = None if intra is not None else StartupGate(
-            self, [n.strip() for n in p['wait_for_nodes'].split(',') if n.strip()], known,
+            self, _waited_for(p), known,
             loop.consumers(servicer=p['servicer']), qos_for(topics.RECORDER_MATCHED))
         self._startup_deadline = time.monotonic() + p['startup_timeout']
         self._ready_since = None

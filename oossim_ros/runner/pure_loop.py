@@ -9,9 +9,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from oossim_ros import loop
-from oossim_ros.blocks.robot.step import robot_stepper
 from oossim_ros.runner.block_runner import BlockRunner
 from oossim_ros.runner.local_bus import LocalBus
+from oossim_ros.runner.plant_stepper import robot_stepper
 from oossim_ros.runner.steps import step_class
 from oossim_ros.wire.stamp_sync import StampSync
 from oossim_ros.wire.topics import CLOCK, Topic

@@ -1,5 +1,5 @@
 """Which pure step object computes each block of the loop table (``loop.BLOCKS``); the
-plant's is its stepper (``blocks.robot.step.robot_stepper``). Imported lazily: a node
+plant's is its stepper (``runner.plant_stepper.robot_stepper``). Imported lazily: a node
 loads only its own block."""
 
 from __future__ import annotations

@@ -9,6 +9,7 @@ from typing import NamedTuple
 FRAME_WORLD = 'world'          # inertial frame: linear and angular axes of twists and wrenches
 FRAME_SENSOR = 'ft_sensor'     # FT sensor frame on the flange (raw wrench)
 FRAME_SATELLITE = 'satellite'  # body frame of the simulated satellite
+SERVICER = 'servicer'          # namespace of the capture's servicer side (its chain, its arm)
 
 
 class Topic(NamedTuple):

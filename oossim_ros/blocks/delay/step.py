@@ -1,6 +1,8 @@
 """delay_channel's step: command path v1(k) -> v1(k−µ(k)), optionally the measurement
-path ft_sensor/wrench -> delay/wrench; in realtime the graph's own transport lag (the
-median command age the plant reports) is taken off µ."""
+path ft_sensor/wrench -> delay/wrench. In realtime the plant applies the command of step
+j − A at step j (its playout point, ``playout_periods`` A): A is taken off µ, so the loop's
+delay is the configured one; the transport lag the plant reports (the median command
+age) is recorded."""
 
 from __future__ import annotations
 
@@ -21,7 +23,8 @@ class DelayStep:
             if p['measurement_path'] else None
         self.realtime = p['timing'] == 'realtime'
         self._ages: deque[int] = deque(maxlen=LAG_WINDOW)
-        self.lag = 0                       # samples of transport lag taken off µ
+        self.lag = 0                       # samples of transport lag measured (recorded)
+        self.playout = p['playout_periods'] if self.realtime else 0   # A, taken off µ
         self.period = p['control_period']
 
     def note_command_age(self, age_s: float) -> None:
@@ -51,7 +54,8 @@ class DelayStep:
         return out
 
     def step(self, k: int, v: dict) -> dict:
-        out = self.command.push(v[t.SAT_TWIST.name], k if self.realtime else None, self.lag)
+        out = self.command.push(v[t.SAT_TWIST.name], k if self.realtime else None,
+                                self.playout)
         T = self.period
         c, m = self.command, self.measurement
         return {t.DELAY_TWIST: out,

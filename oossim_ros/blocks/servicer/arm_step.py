@@ -26,7 +26,7 @@ from oossim_ros.blocks.servicer.hall_plant import arm_mount
 from oossim_ros.blocks.servicer.orbit import OrbitModel
 from oossim_ros.wire import topics as t
 
-NAMESPACE = 'servicer'
+NAMESPACE = t.SERVICER
 CLIENT_POSE = t.SAT_POSE
 BUS_POSE = t.within(NAMESPACE, t.SAT_POSE)
 ARM_STATE = t.within(NAMESPACE, t.ARM_STATE)

@@ -48,9 +48,10 @@ from oossim_ros.blocks.servicer.lwr_description import BASE_LINK, TCP_FRAME
 from oossim_ros.blocks.servicer.mujoco_world import (BAR_GEOM, CLIENT_BODY, GRASP_WELD,
                                                      GRIPPER_BODY, GraspGeometry, mjcf)
 from oossim_ros.blocks.servicer.orbit import HANDLE_FRAME, OrbitModel
+from oossim_ros.wire import topics as t
 
 CLIENT = 'client/'
-SERVICER = 'servicer/'
+SERVICER = f'{t.SERVICER}/'       # the servicer robot's names in the model: its namespace
 KR_ROOT = 'link_1'
 MOCKUP_BODY = 'mockup'
 SENSOR_SITE = 'ft_sensor'
@@ -234,8 +235,8 @@ class Hall:
     def sensor_wrench(self, robot: str) -> np.ndarray:
         """[f; τ] the payload (client: mock-up + bar; servicer: LWR + gripper) exerts on the
         sensor of ``robot``, sensor axes, τ about S: minus MuJoCo's reading."""
-        f, t = self.sensors[robot]
-        return -np.concatenate((self.data.sensor(f).data, self.data.sensor(t).data))
+        f, tq = self.sensors[robot]
+        return -np.concatenate((self.data.sensor(f).data, self.data.sensor(tq).data))
 
     def payload(self):
         """``ArmPayload`` of the LWR on the servicer's sensor, same mount."""

@@ -54,7 +54,7 @@ class HallRobot:
         self.idx = getattr(hall, robot)
         m = self.model
         self._site = m.site(hall.sites[robot]).id
-        self._body = m.site_bodyid[self._site]
+        self.body = int(m.site_bodyid[self._site])      # the carried body (client: mock-up)
         f, t = hall.sensors[robot]
         self._adr_f, self._adr_t = (int(m.sensor_adr[m.sensor(n).id]) for n in (f, t))
         self._p_b = np.asarray(base[0], float)
@@ -125,7 +125,7 @@ class HallRobot:
         return self._reading()
 
     def mockup_com_world(self) -> np.ndarray:
-        return self._r_b.T @ (self.data.xipos[self._body] - self._p_b)
+        return self._r_b.T @ (self.data.xipos[self.body] - self._p_b)
 
     def contact_wrench_world(self) -> np.ndarray:
         """Not resolved per body in the hall: the client's FT chain measures the grasp."""
@@ -267,6 +267,13 @@ class HallPlant:
         h.close_weld()
 
     # --- outputs ----------------------------------------------------------------------------
+    def client_contact_force(self) -> list[float]:
+        """[f; 0]: the force of the grasp (weld and contacts) on the client mock-up, world
+        axes, N (MuJoCo's constraint forces on the body: what the contact-force limit sees)."""
+        m, d = self.hall.model, self.hall.data
+        mujoco.mj_rnePostConstraint(m, d)
+        return [*d.cfrc_ext[self.client.physics.body, 3:].tolist(), 0.0, 0.0, 0.0]
+
     @property
     def grasped(self) -> bool:
         return self.hall.welded
