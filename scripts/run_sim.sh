@@ -8,7 +8,7 @@
 #                      [--restart-on-failure] [--namespace NS] [--out DIR]
 # Starts the six nodes as separate processes on a private ROS_DOMAIN_ID (the executables
 # `ros2 run oossim_ros NODE` runs, <prefix>/lib/oossim_ros/NODE, started directly; with
-# --composed all six in one process), waits for the simulated duration, stops them by
+# --composed all of them in one process), waits for the simulated duration, stops them by
 # PID and prints a summary; the last line of stdout is the bag directory.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -103,8 +103,8 @@ stop_pids() {
 }
 
 # the plant (or the composed process) ends the run; the others are stopped after it
-if [ "$composed" = 1 ] && grep -q / "$work/nodes"; then
-  echo "run_sim: error: --composed runs the one-robot graph only, not scenario $scenario's servicer side" >&2
+if [ "$composed" = 1 ] && [ -n "$ns" ] && grep -q / "$work/nodes"; then
+  echo "run_sim: error: --composed with --namespace runs the one-robot graph only, not scenario $scenario's servicer side" >&2
   rm -rf "$work"; exit 2
 fi
 if [ "$composed" = 1 ]; then main_node=composed nodes_first=()

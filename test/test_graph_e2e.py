@@ -303,6 +303,29 @@ def test_realtime_keeps_time_and_records_every_step(run_sim):
     assert np.all(age[1:] >= 4e-3 - 1e-12)        # a command is at least one step old
 
 
+def test_realtime_playout_point_gives_the_configured_loop_delay(run_sim):
+    """Composed, 1 kHz for 3 s, 20 ms delay, playout point A = 2: the plant applies the
+    command stamped j − 2 at step j and the delay channel takes 2 ms off, so the loop's
+    delay (the delay channel's output age at the command's step plus the command's age
+    beyond one step) is exactly 20 ms at every step whose command came in time (age
+    A + 1 steps); a loaded machine makes some late (held: older), never earlier."""
+    r = run_sim('--timing', 'realtime', '--composed', '--duration', '3.0', '--delay-ms', '20')
+    assert r.returncode == 0, r.stderr
+    data = read_topics(r.bag)
+    age = {stamp_ns(m): m.command_age for _, m, _ in data['/robot/record']}
+    delay = {stamp_ns(m): m.command_delay for _, m, _ in data['/delay/record']}
+    pairs = np.array([(a, delay[s - int(round(a * 1e9))] + a - 1e-3)
+                      for s, a in age.items() if s - int(round(a * 1e9)) in delay])
+    on_time = np.isclose(pairs[:, 0], 3e-3, rtol=0, atol=1e-9)
+    assert on_time.sum() >= 0.3 * len(pairs), np.unique(pairs[:, 0], return_counts=True)
+    np.testing.assert_allclose(pairs[on_time, 1], 0.020, rtol=0, atol=1e-9)
+    started = pairs[:, 0] >= 3e-3 - 1e-9            # (the first A steps hold the initial)
+    assert np.all(pairs[started, 1] >= 0.020 - 1e-9)
+    rec = [m for _, m, _ in data['/delay/record']]
+    assert all(m.requested_delay == pytest.approx(0.020) for m in rec)
+    assert all(m.command_delay == pytest.approx(0.018) for m in rec)
+
+
 def processes_in_domain(domain: int) -> list[int]:
     """PIDs of live processes started with this ROS_DOMAIN_ID."""
     from oossim_ros.tools.processes import in_domain

@@ -151,6 +151,43 @@ def test_topic_echo_joining_a_lockstep_run_changes_nothing(cli_bin, tmp_path):
         assert per_step(data[name]) == per_step(ref[name]), name
 
 
+def test_topic_echo_of_a_composed_run_gets_every_step_after_it_matched(cli_bin, tmp_path):
+    """A composed run hands its messages over in the process (no DDS subscription inside
+    it); `ros2 topic echo` joining from outside is matched by the publisher and from then
+    on receives every step, in order, and the bag has every step once."""
+    import re
+    domain = next_domain_id()
+    env = cli_env(cli_bin, domain)
+    bag = tmp_path / 'composed'
+    steps = 20000
+    run = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--composed',
+                            '--duration', str(steps / 1000), '--out', str(bag)], env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           process_group=0)
+    echo = None
+    try:
+        wait_stepping(bag)
+        echo = subprocess.Popen(
+            ['ros2', 'topic', 'echo', '--no-daemon', '--qos-reliability', 'reliable',
+             '--qos-depth', '1000', '/tdpa/twist', 'geometry_msgs/msg/TwistStamped'],
+            env=dict(env, PYTHONUNBUFFERED='1'), stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True, process_group=0)
+        out, err = run.communicate(timeout=240)
+        time.sleep(1.0)
+        os.killpg(echo.pid, signal.SIGINT)
+        echoed, _ = echo.communicate(timeout=30)
+    finally:
+        kill_groups(run, *([echo] if echo else []))
+    assert run.returncode == 0, err
+    stamps = [int(s) * 10**9 + int(n) for s, n in
+              re.findall(r'sec: (\d+)\n\s+nanosec: (\d+)', echoed)]
+    assert len(stamps) > 500, echoed[-500:]
+    assert stamps == list(range(stamps[0], stamps[0] + 1_000_000 * len(stamps), 1_000_000))
+    assert stamps[-1] == steps * 1_000_000          # to the run's last step
+    assert_complete(bag, steps)
+    assert processes_in_domain(domain) == []
+
+
 def test_param_set_live_during_a_run(cli_bin, tmp_path):
     """`ros2 param set` on a running lockstep graph: a live parameter is accepted and put
     into effect at a step boundary (recorded with its step), a read-only or out-of-range
