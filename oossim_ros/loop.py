@@ -85,7 +85,11 @@ BLOCKS: tuple[Block, ...] = (
                    Port(_s(t.TCP_POSE), when='servicer'), Port(_s(t.TCP_TWIST), when='servicer'),
                    Port(_s(t.TCP_ACCEL), when='servicer'),
                    Port(_s(t.PLANT_RECORD), when='servicer'),
-                   Port(t.ROBOT_STATUS, per_step=False), Port(t.CLOCK))),
+                   Port(t.ROBOT_STATUS, per_step=False), Port(t.CLOCK),
+                   # display topics (display_rate; docs/display.md): never per step
+                   Port(t.ROBOT_DESCRIPTION, per_step=False), Port(t.JOINT_STATES, per_step=False),
+                   Port(_s(t.ROBOT_DESCRIPTION), per_step=False, when='servicer'),
+                   Port(_s(t.JOINT_STATES), per_step=False, when='servicer'))),
 )
 # The capture's servicer side (graph-wide parameter 'servicer'): the chain's blocks again,
 # under the namespace SERVICER (their topics resolve there), and the arm's command node.
@@ -99,6 +103,10 @@ BY_NODE = {b.node: b for b in BLOCKS + SERVICER_BLOCKS}
 PLANT = 'robot_plant'        # owns the simulated time; the others step on its messages
 # Published by every node besides its ports (not per step).
 NODE_TOPICS = (t.DIAGNOSTICS, t.PARAMETERS, t.PARAMETER_CHANGES)
+# Published by the recorder (not per step): the hall's markers at robot_plant's
+# display_rate, built by its display tap from the records it receives anyway (no reader
+# more on any loop topic, no work in the loop's processes: ros.display).
+RECORDER_OUTPUTS = (t.HALL_MARKERS,)
 
 
 def inputs(node: str, params: Mapping[str, Any] = {}) -> list[Port]:
@@ -116,7 +124,8 @@ def _unique(seq):
 # Every topic the graph publishes (the recorder's default list) and those published once
 # per step (lockstep) in every configuration (delay/wrench only with the measurement path).
 ALL: list[Topic] = _unique([p.topic for b in BLOCKS for p in b.outputs
-                            if p.when != 'servicer'] + list(NODE_TOPICS))
+                            if p.when != 'servicer'] + list(NODE_TOPICS) +
+                           list(RECORDER_OUTPUTS))
 PER_STEP: list[Topic] = _unique(p.topic for b in BLOCKS for p in b.outputs
                                 if p.per_step and not p.when)
 ANY_STEP: list[Topic] = _unique(p.topic for b in BLOCKS for p in b.outputs
@@ -144,7 +153,7 @@ def recorded(servicer: bool = False) -> list[Topic]:
         return list(ALL)
     out = [resolved(p.topic, ns) for _, b, ns in graph(True) for p in b.outputs]
     out += [resolved(x, ns) for ns in ('', SERVICER) for x in NODE_TOPICS]
-    return _unique(out)
+    return _unique(out + list(RECORDER_OUTPUTS))
 
 
 def recorded_per_step(servicer: bool = False) -> list[Topic]:

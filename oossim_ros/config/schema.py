@@ -25,6 +25,12 @@ class ParameterError(ValueError):
     """A parameter value outside its allowed range (message names the parameter)."""
 
 
+# YAML 1.1 reads these words as booleans: PyYAML (scenario files, run_sim --set), rcl's
+# parameter files and the ros2 CLI (`ros2 param set /tdpa pc_mode off` sends false). A
+# string parameter with one of them among its choices takes the boolean back as that word.
+YAML_BOOLEAN_WORDS = {False: ('off', 'no', 'false'), True: ('on', 'yes', 'true')}
+
+
 @dataclass(frozen=True)
 class Spec:
     name: str
@@ -53,8 +59,24 @@ class Spec:
         text = ', '.join(parts) or self.type
         return 'None or ' + text if self.optional else text
 
+    def as_typed(self, value: Any) -> Any:
+        """``value`` as it was meant, in the spec's type where that is unambiguous (never
+        raises; ``validate`` judges the result): an integer for a double (``-p
+        duration:=30``), integers in a double array, and a YAML boolean for a string
+        parameter whose choices hold its word (``pc_mode: off`` read as false)."""
+        def num(v):
+            return float(v) if isinstance(v, int) and not isinstance(v, bool) else v
+        if self.type == DOUBLE:
+            return num(value)
+        if self.type == DOUBLE_ARRAY and isinstance(value, (list, tuple)):
+            return [num(v) for v in value]
+        if self.type == STRING and isinstance(value, bool):
+            return next((w for w in YAML_BOOLEAN_WORDS[value] if w in self.choices), value)
+        return value
+
     def validate(self, value: Any, node: str = '') -> Any:
-        """Return the value coerced to the spec's type or raise ParameterError."""
+        """Return the value coerced to the spec's type or raise ParameterError (a YAML
+        boolean that spells one of a string parameter's choices is that choice)."""
         where = f'{node}.{self.name}' if node else self.name
 
         def fail(why: str) -> ParameterError:
@@ -82,6 +104,7 @@ class Spec:
                 raise fail('is not true/false')
             return value
         if self.type == STRING:
+            value = self.as_typed(value)
             if not isinstance(value, str):
                 raise fail('is not a string')
             if self.choices and value not in self.choices:
@@ -349,6 +372,9 @@ NODE_PARAMETERS: dict[str, list[Spec]] = {
         _s('push_profile', 'constant', 'shape of every push', ['constant', 'half_sine']),
         SERVO_KP_LIN, SERVO_KD_LIN, SERVO_KP_ROT, SERVO_KD_ROT,
         *HALL_SERVICER,
+        _d('display_rate', 30.0, 'rate of the display topics for viewers (joint_states, '
+           'hall/markers; robot_description once), decimated from the loop: every '
+           'round(1/(rate*T)) steps; 0: off (docs/display.md)', 0.0, 1e4, 'Hz'),
     ],
     'servicer_arm': [
         *GRAPH, DIAG_PERIOD, INPUT_DEPTH,

@@ -17,6 +17,7 @@ from oossim_ros import __version__
 from oossim_ros import loop
 from oossim_ros.wire import cdr, topics
 from oossim_ros.wire.bag_writer import BagWriter, default_qos
+from oossim_ros.ros.display import DisplayTap
 from oossim_ros.ros.messages import message_class
 from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
 from oossim_ros.ros.middleware.startup import MatchedReport
@@ -62,6 +63,7 @@ class RecorderNode(OossimNode):
             'run_parameters': run_params, 'created_unix_ns': str(time.time_ns())})
         self.node_parameters: list[str] = []
         self._subs: dict[str, object] = {}     # relative topic name -> subscription
+        self.display = DisplayTap(self, [t.name for t in chosen])   # hall/markers (ros.display)
         per_step = {x.name for x in loop.recorded_per_step(p['servicer'])}
         self._last_stamp: dict[int, int] = {}  # per-step channel -> newest stamp recorded
         for t in chosen:
@@ -72,6 +74,7 @@ class RecorderNode(OossimNode):
                 callback = lambda data, ch=channel: self._on_parameters(ch, data)  # noqa: E731
             elif t.name in per_step:
                 self._last_stamp[channel] = -1
+                self.display.watch(t, channel)
                 callback = lambda data, ch=channel: self._on_step_message(ch, data)  # noqa: E731
             else:
                 callback = lambda data, ch=channel: self._write(ch, data)  # noqa: E731
@@ -104,10 +107,13 @@ class RecorderNode(OossimNode):
         if stamp is not None:
             self._last_stamp[channel] = stamp
         self._write(channel, data)
+        if stamp is not None:
+            self.display.take(channel, stamp, data)
 
     def _on_parameters(self, channel: int, data: bytes) -> None:
         self._write(channel, data)
         self.node_parameters.append(deserialize_message(data, String).data)
+        self.display.parameters(self.node_parameters[-1])
 
     def on_shutdown(self):
         self.writer.add_metadata('oossim_recorder', {k: str(v) for k, v in self.counters.items()})

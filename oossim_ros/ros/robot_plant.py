@@ -17,6 +17,7 @@ from oossim_ros.wire.stamp_sync import StampSync
 
 from oossim_ros.blocks.robot.step import robot_stepper
 from oossim_ros.ros import messages
+from oossim_ros.ros.display import PlantDisplay
 from oossim_ros.ros.runtime import OossimNode, qos_for, run, writer_qos
 from oossim_ros.ros.middleware.startup import SETTLE_S, StartupGate
 
@@ -35,6 +36,7 @@ class RobotPlantNode(OossimNode):
             for port in loop.outputs(loop.PLANT, p)}
         self.status_pub = self.pubs.pop(topics.ROBOT_STATUS.name)
         self._frames = {port.topic: port.frame for port in loop.outputs(loop.PLANT, p)}
+        self.display = PlantDisplay(self, self.plant)   # display topics (ros.display)
         # the command of a step: one topic, or (the hall) several matched by stamp
         commands = loop.plant_command(p)
         self._sync = StampSync(tuple(c.name for c in commands)) if len(commands) > 1 else None
@@ -97,6 +99,7 @@ class RobotPlantNode(OossimNode):
         out.append((self.pubs[topics.CLOCK.name], cdr.encode_clock(ns)))
         for pub, msg in out:
             pub.publish(msg)
+        self.display.state(k)
         self._sent[k] = out
         for old in [j for j in self._sent if j < self.stepper.c]:
             del self._sent[old]

@@ -17,6 +17,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
@@ -24,7 +25,7 @@ from std_msgs.msg import String
 from oossim_ros import __version__
 
 from oossim_ros.wire import topics
-from oossim_ros.config.schema import (BOOL, DOUBLE, DOUBLE_ARRAY, GRAPH_NAMES, INT, NODE_PARAMETERS,
+from oossim_ros.config.schema import (BOOL, DOUBLE, GRAPH_NAMES, INT, NODE_PARAMETERS,
                           ParameterError, known_anywhere, resolved_input_depth)
 from oossim_ros.config.run_config import ros_args_sections
 from oossim_ros.ros.middleware.acks import wait_acked
@@ -74,15 +75,11 @@ def _descriptor(spec) -> ParameterDescriptor:
 
 
 def _as_given(spec, value):
-    """A value from the command line, a file or ros2 param set, with ints taken as doubles
-    where the parameter is a double (``-p duration:=30``); the spec validates the rest."""
-    def num(v):
-        return float(v) if isinstance(v, int) and not isinstance(v, bool) else v
-    if spec.type == DOUBLE:
-        return num(value)
-    if spec.type == DOUBLE_ARRAY and isinstance(value, (list, tuple)):
-        return [num(v) for v in value]
-    return value
+    """A value from the command line, a file or ros2 param set as it was meant
+    (``Spec.as_typed``: ints taken as doubles where the parameter is a double, ``-p
+    duration:=30``; a YAML boolean as the word of a string parameter's choice, ``pc_mode:
+    off``); the spec validates the rest."""
+    return spec.as_typed(value)
 
 
 class OossimNode(NoDefaultEventHandlers, Node):
@@ -108,11 +105,32 @@ class OossimNode(NoDefaultEventHandlers, Node):
         self.pending_live: dict[str, Any] = {}   # accepted, applied at the next step
         self._changes_pub = self.create_publisher(String, topics.PARAMETER_CHANGES.name,
                                                   writer_qos(topics.PARAMETER_CHANGES))
+        # before rclpy's type check, which would refuse `ros2 param set /tdpa pc_mode off`
+        # (the CLI reads the value as YAML: false) with "Wrong parameter type"
+        self.add_pre_set_parameters_callback(self._as_typed)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.working = False     # set once the node computed its first step
         self.drains_until_quiet = False   # at the stop: take messages until none come
         self.create_subscription(String, topics.PARAMETERS.name, self._check_graph,
                                  LATCHED_QOS)
+
+    def _as_typed(self, params: list[Parameter]) -> list[Parameter]:
+        """ros2 param set's values as the user meant them, in the parameter's declared type
+        where that is unambiguous (``_as_given``): `pc_mode off` (YAML false) is the string
+        'off', `delay_ms 10` (an integer) the double 10.0; validation follows."""
+        out = []
+        for prm in params:
+            spec = self._specs.get(prm.name)
+            value = prm.value
+            if spec is not None and value is not None:
+                try:
+                    typed = Parameter(prm.name, value=_as_given(spec, value))
+                except TypeError:          # not a parameter value: the type check judges
+                    typed = prm
+                if typed.type_ != prm.type_:
+                    prm = typed
+            out.append(prm)
+        return out
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         """A live change (ros2 param set): validated like a start-up value, then applied

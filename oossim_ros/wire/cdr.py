@@ -115,3 +115,77 @@ def encode_joint_state(stamp_ns: int, frame_id: str, names: Sequence[str],
             align(8)
             out.extend(struct.pack(f'<{len(seq)}d', *seq))
     return ENCAPSULATION_LE + bytes(out)
+
+
+class _Writer:
+    """XCDR1 little endian after the encapsulation header: each primitive aligned to its
+    size, counted from the byte after the header; strings uint32 length (with the NUL) +
+    bytes; sequences uint32 count + elements (no alignment for no elements)."""
+
+    def __init__(self):
+        self.out = bytearray()
+
+    def align(self, n: int) -> None:
+        self.out.extend(b'\0' * (-len(self.out) % n))
+
+    def pack(self, fmt: str, *values, align: int) -> None:
+        self.align(align)
+        self.out.extend(struct.pack('<' + fmt, *values))
+
+    def string(self, s: str) -> None:
+        b = s.encode() + b'\0'
+        self.pack('I', len(b), align=4)
+        self.out.extend(b)
+
+    def time(self, ns: int) -> None:
+        sec, nsec = divmod(int(ns), _NS)
+        self.pack('iI', sec, nsec, align=4)
+
+
+# visualization_msgs/Marker types (the kinds of ``display.scene.Shape``)
+MARKER_TYPES = {'arrow': 0, 'cube': 1, 'sphere': 2, 'cylinder': 3, 'line_strip': 4,
+                'line_list': 5, 'text': 9}
+
+
+def encode_marker_array(stamp_ns: int, frame_id: str, markers) -> bytes:
+    """visualization_msgs/MarkerArray (Jazzy: Marker with texture, uv_coordinates and
+    mesh_file, all left empty) of ``markers``: objects with ns, id, kind (a key of
+    MARKER_TYPES), position, quaternion (w, x, y, z), scale, color (r, g, b, a), points
+    and text (``display.scene.Shape``); action ADD, lifetime 0 (until replaced), not
+    frame-locked, every marker stamped ``stamp_ns`` in ``frame_id``."""
+    w = _Writer()
+    w.pack('I', len(markers), align=4)
+    for m in markers:
+        w.time(stamp_ns)
+        w.string(frame_id)
+        w.string(m.ns)
+        w.pack('iii', int(m.id), MARKER_TYPES[m.kind], 0, align=4)
+        q = m.quaternion
+        w.pack('7d', *m.position, q[1], q[2], q[3], q[0], align=8)      # pose: x y z w
+        w.pack('3d', *m.scale, align=8)
+        w.pack('4f', *m.color, align=4)
+        w.pack('iI', 0, 0, align=4)                 # lifetime
+        w.pack('?', False, align=1)                 # frame_locked
+        w.pack('I', len(m.points), align=4)
+        if len(m.points):
+            w.pack(f'{3 * len(m.points)}d', *(c for p in m.points for c in p), align=8)
+        w.pack('I', 0, align=4)                     # colors
+        w.string('')                                # texture_resource
+        w.time(0)                                   # texture: header, format, data
+        w.string('')
+        w.string('')
+        w.pack('I', 0, align=4)
+        w.pack('I', 0, align=4)                     # uv_coordinates
+        w.string(m.text)
+        w.string('')                                # mesh_resource
+        w.string('')                                # mesh_file: filename, data
+        w.pack('I', 0, align=4)
+        w.pack('?', False, align=1)                 # mesh_use_embedded_materials
+    return ENCAPSULATION_LE + bytes(w.out)
+
+
+def encode_string(text: str) -> bytes:
+    """std_msgs/String."""
+    w = _Writer()
+    w.string(text)
+    return ENCAPSULATION_LE + bytes(w.out)

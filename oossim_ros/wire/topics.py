@@ -46,6 +46,12 @@ PARAMETER_CHANGES = Topic('oossim/parameter_changes', 'std_msgs/msg/String')
 # The recorder's matched publishers per topic (YAML {name: count}); the plant starts once
 # the recorder has matched every writer it sees, so the bag has every step. Not recorded.
 RECORDER_MATCHED = Topic('recorder/matched', 'std_msgs/msg/String', latched=True)
+# Display topics for viewers (Foxglove, RViz; docs/display.md), at robot_plant's
+# display_rate, never per step: the robot's URDF with visuals (once, latched), its joints
+# (the plant), and the hall's markers in FRAME_WORLD (the recorder's display tap).
+ROBOT_DESCRIPTION = Topic('robot_description', 'std_msgs/msg/String', latched=True)
+JOINT_STATES = Topic('joint_states', 'sensor_msgs/msg/JointState')
+HALL_MARKERS = Topic('hall/markers', 'visualization_msgs/msg/MarkerArray')
 
 # The float64 fields after the header of every fixed-layout type, in CDR order: what the
 # nodes encode (cdr.encode_stamped) and the analysis decodes, by name.
