@@ -14,6 +14,8 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/config/foxglove', glob('config/foxglove/*.json')),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ],
     package_data={PACKAGE: ['ros/middleware/fastdds_profile.xml']},
     install_requires=['setuptools'],

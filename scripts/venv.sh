@@ -30,7 +30,7 @@ _oossim_venv_setup() {
     touch "$venv/.iface-$h" || return 1
   fi
   h="$(cd "$OOSSIM_ROOT" && cat setup.py setup.cfg package.xml \
-       $(find oossim_ros config resource -type f -not -name '*.pyc' | sort) | sha256sum | cut -c1-16)"
+       $(find oossim_ros config launch resource -type f -not -name '*.pyc' | sort) | sha256sum | cut -c1-16)"
   if [ ! -f "$venv/.pkg-$h" ]; then
     echo "[venv] installing oossim_ros into $venv" >&2
     (cd "$OOSSIM_ROOT" && python -m pip install -q --disable-pip-version-check --no-deps \
