@@ -28,6 +28,7 @@ setup(
         'console_scripts': [f'{n} = {PACKAGE}.ros.{n}:main' for n in NODES] + [
             f'composed = {PACKAGE}.ros.composed:main',
             f'analyze = {PACKAGE}.tools.analyze:main',
+            f'prepare_run = {PACKAGE}.tools.prepare_run:cli',
             f'oossim-analyze = {PACKAGE}.tools.analyze:main'],
     },
 )

@@ -16,6 +16,7 @@ An argument left '' keeps the scenario's value.
 from __future__ import annotations
 
 import os
+import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -50,13 +51,15 @@ ARGUMENTS = {
 }
 
 
-def _share() -> Path:
-    from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory('oossim_ros'))
+def _package() -> tuple[Path, Path]:
+    """The package's share directory and its prepare_run executable (run with the
+    package's own interpreter: `ros2 launch` may run under another Python)."""
+    from ament_index_python.packages import get_package_prefix, get_package_share_directory
+    return (Path(get_package_share_directory('oossim_ros')),
+            Path(get_package_prefix('oossim_ros')) / 'lib' / 'oossim_ros' / 'prepare_run')
 
 
 def _graph(context, *args, **kwargs):
-    from oossim_ros.tools.prepare_run import main as prepare
     get = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     scenario = get['scenario']
     bag = get['bag_dir'] or str(Path('runs') / f"{scenario}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}")
@@ -65,15 +68,17 @@ def _graph(context, *args, **kwargs):
         raise RuntimeError(f'bag_dir {bag} already exists')
     work = Path(tempfile.mkdtemp(prefix='oossim-launch.'))
     params, nodes_file = work / 'run_parameters.yaml', work / 'nodes'
-    argv = ['--config-dir', str(_share() / 'config'), '--scenario', scenario, '--bag-dir', bag,
+    share, prepare = _package()
+    argv = ['--config-dir', str(share / 'config'), '--scenario', scenario, '--bag-dir', bag,
             '--output', str(params), '--nodes-file', str(nodes_file)]
     for name, flag in FLAGS.items():
         if get[name]:
             argv += [flag, get[name]]
     for item in get['set'].split():
         argv += ['--set', item]
-    if prepare(argv) != 0:
-        raise RuntimeError('oossim_ros: the run\'s parameters are refused (see above)')
+    r = subprocess.run([str(prepare), *argv], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f'oossim_ros: {r.stderr.strip() or "prepare_run failed"}')
     Path(bag).parent.mkdir(parents=True, exist_ok=True)
     graph_ns = get['namespace'].strip('/')
     composed = get['composed'].lower() in ('1', 'true', 'yes', 'on')

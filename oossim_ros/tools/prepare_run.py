@@ -136,5 +136,11 @@ def graph_nodes(params: dict) -> list[str]:
                            if key != loop.PLANT]
 
 
-if __name__ == '__main__':
+def cli() -> None:
+    """The console script (``<prefix>/lib/oossim_ros/prepare_run``: the launch files run it
+    with the package's own interpreter)."""
     sys.exit(main())
+
+
+if __name__ == '__main__':
+    cli()
