@@ -196,3 +196,50 @@ def test_param_set_live_during_a_run(cli_bin, tmp_path):
     assert rec[k * 1_000_000].requested_delay == pytest.approx(0.019)   # one sample a step
     assert rec[(k + 10) * 1_000_000].requested_delay == pytest.approx(0.010)
     assert 0 < k < 20000
+
+
+def test_pc_mode_off_typed_as_yaml_switches_live_and_back(cli_bin, tmp_path):
+    """`ros2 param set /tdpa pc_mode off` (the CLI reads off as YAML: false) during a
+    lockstep run: accepted as the mode 'off' (no "Wrong parameter type"), `ros2 param get`
+    shows the string, `pc_mode standard` switches back; both switches are in the bag
+    (oossim/parameter_changes) at increasing steps, and the run goes on to the end."""
+    import yaml
+    domain = next_domain_id()
+    env = cli_env(cli_bin, domain)
+    bag = tmp_path / 'switch'
+    run = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--duration', '30',
+                            '--delay-ms', '20', '--out', str(bag)], env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           process_group=0)
+
+    def param(*args):
+        r = subprocess.run(['ros2', 'param', *args[:1], '--no-daemon', '--timeout', '20',
+                            *args[1:]], env=env, capture_output=True, text=True, timeout=60)
+        return r.stdout + r.stderr
+
+    try:
+        wait_stepping(bag)
+        out = param('set', '/tdpa', 'pc_mode', 'off')
+        assert 'Set parameter successful' in out, out
+        assert 'String value is: off' in param('get', '/tdpa', 'pc_mode')
+        time.sleep(1.0)
+        assert 'Set parameter successful' in param('set', '/tdpa', 'pc_mode', 'standard')
+        refused = param('set', '/tdpa', 'pc_mode', 'on')       # YAML true: no such mode
+        assert 'Setting parameter failed' in refused, refused
+        time.sleep(1.0)
+        run.send_signal(signal.SIGINT)          # enough: stop the 30 s run here
+        out, err = run.communicate(timeout=120)
+    finally:
+        kill_groups(run)
+    assert run.returncode == 130, err
+    assert processes_in_domain(domain) == []
+    data = read_topics(bag)
+    changes = [yaml.safe_load(m.data) for _, m, _ in data['/oossim/parameter_changes']]
+    assert [c['changes'] for c in changes] == [
+        {'pc_mode': {'old': 'standard', 'new': 'off'}},
+        {'pc_mode': {'old': 'off', 'new': 'standard'}}], changes
+    assert all(c['node'] == '/tdpa' for c in changes)
+    assert 0 < changes[0]['step'] < changes[1]['step']
+    assert 'written_off_J' in changes[1]
+    steps = len(per_step(data['/tdpa/record']))
+    assert steps > changes[1]['step'] + 100            # it ran on after the switch back
