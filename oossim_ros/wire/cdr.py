@@ -117,34 +117,26 @@ def encode_joint_state(stamp_ns: int, frame_id: str, names: Sequence[str],
     return ENCAPSULATION_LE + bytes(out)
 
 
-class _Writer:
-    """XCDR1 little endian after the encapsulation header: each primitive aligned to its
-    size, counted from the byte after the header; strings uint32 length (with the NUL) +
-    bytes; sequences uint32 count + elements (no alignment for no elements)."""
-
-    def __init__(self):
-        self.out = bytearray()
-
-    def align(self, n: int) -> None:
-        self.out.extend(b'\0' * (-len(self.out) % n))
-
-    def pack(self, fmt: str, *values, align: int) -> None:
-        self.align(align)
-        self.out.extend(struct.pack('<' + fmt, *values))
-
-    def string(self, s: str) -> None:
-        b = s.encode() + b'\0'
-        self.pack('I', len(b), align=4)
-        self.out.extend(b)
-
-    def time(self, ns: int) -> None:
-        sec, nsec = divmod(int(ns), _NS)
-        self.pack('iI', sec, nsec, align=4)
-
-
 # visualization_msgs/Marker types (the kinds of ``display.scene.Shape``)
 MARKER_TYPES = {'arrow': 0, 'cube': 1, 'sphere': 2, 'cylinder': 3, 'line_strip': 4,
                 'line_list': 5, 'text': 9}
+
+
+def _cdr_string(text: str) -> bytes:
+    """A string's CDR bytes (length with the NUL, bytes, NUL), to be written 4-aligned."""
+    b = text.encode() + b'\0'
+    return struct.pack('<I', len(b)) + b
+
+
+_EMPTY = _cdr_string('')
+# A marker's fields from ``colors`` to ``uv_coordinates``, all left empty: colors [],
+# texture_resource '', texture (header stamp 0, frame_id '', format '', data []), uv [].
+# Written 4-aligned; every piece is a multiple of 4 bytes long but the 5-byte strings,
+# hence the pads (3 bytes after each '').
+_MIDDLE = (struct.pack('<I', 0) + _EMPTY + b'\0' * 3 + struct.pack('<iI', 0, 0) + _EMPTY +
+           b'\0' * 3 + _EMPTY + b'\0' * 3 + struct.pack('<II', 0, 0))
+_POSE = struct.Struct('<10d4fiI?')       # pose (x y z, qx qy qz qw), scale, color, lifetime,
+#                                          frame_locked
 
 
 def encode_marker_array(stamp_ns: int, frame_id: str, markers) -> bytes:
@@ -153,39 +145,36 @@ def encode_marker_array(stamp_ns: int, frame_id: str, markers) -> bytes:
     MARKER_TYPES), position, quaternion (w, x, y, z), scale, color (r, g, b, a), points
     and text (``display.scene.Shape``); action ADD, lifetime 0 (until replaced), not
     frame-locked, every marker stamped ``stamp_ns`` in ``frame_id``."""
-    w = _Writer()
-    w.pack('I', len(markers), align=4)
+    sec, nsec = divmod(int(stamp_ns), _NS)
+    header = struct.pack('<iI', sec, nsec) + _cdr_string(frame_id)
+    out = bytearray(struct.pack('<I', len(markers)))
+
+    def pad(n: int) -> None:
+        out.extend(b'\0' * (-len(out) % n))
+
     for m in markers:
-        w.time(stamp_ns)
-        w.string(frame_id)
-        w.string(m.ns)
-        w.pack('iii', int(m.id), MARKER_TYPES[m.kind], 0, align=4)
+        pad(4)
+        out += header
+        pad(4)
+        out += _cdr_string(m.ns)
+        pad(4)
+        out += struct.pack('<iii', int(m.id), MARKER_TYPES[m.kind], 0)
+        pad(8)
         q = m.quaternion
-        w.pack('7d', *m.position, q[1], q[2], q[3], q[0], align=8)      # pose: x y z w
-        w.pack('3d', *m.scale, align=8)
-        w.pack('4f', *m.color, align=4)
-        w.pack('iI', 0, 0, align=4)                 # lifetime
-        w.pack('?', False, align=1)                 # frame_locked
-        w.pack('I', len(m.points), align=4)
+        out += _POSE.pack(*m.position, q[1], q[2], q[3], q[0], *m.scale, *m.color, 0, 0,
+                          False)
+        pad(4)
+        out += struct.pack('<I', len(m.points))
         if len(m.points):
-            w.pack(f'{3 * len(m.points)}d', *(c for p in m.points for c in p), align=8)
-        w.pack('I', 0, align=4)                     # colors
-        w.string('')                                # texture_resource
-        w.time(0)                                   # texture: header, format, data
-        w.string('')
-        w.string('')
-        w.pack('I', 0, align=4)
-        w.pack('I', 0, align=4)                     # uv_coordinates
-        w.string(m.text)
-        w.string('')                                # mesh_resource
-        w.string('')                                # mesh_file: filename, data
-        w.pack('I', 0, align=4)
-        w.pack('?', False, align=1)                 # mesh_use_embedded_materials
-    return ENCAPSULATION_LE + bytes(w.out)
+            pad(8)
+            out += struct.pack(f'<{3 * len(m.points)}d', *(c for p in m.points for c in p))
+        out += _MIDDLE
+        out += _cdr_string(m.text)
+        pad(4)
+        out += _EMPTY                                   # mesh_resource
+        pad(4)
+        out += _EMPTY                                   # mesh_file: filename, data []
+        pad(4)
+        out += b'\0\0\0\0\0'                          # (data count), mesh_use_embedded_materials
+    return ENCAPSULATION_LE + bytes(out)
 
-
-def encode_string(text: str) -> bytes:
-    """std_msgs/String."""
-    w = _Writer()
-    w.string(text)
-    return ENCAPSULATION_LE + bytes(w.out)
