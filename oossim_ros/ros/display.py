@@ -129,16 +129,17 @@ class DisplayTap:
         if error:
             self.node.get_logger().error(f'display: no markers ({error.strip().splitlines()[-1]})')
             self.node.count('display_errors')
-        self.enabled, self._early, self._pending = False, None, {}
+        self.enabled, self._early, self._pending, self.every_ns = False, None, {}, 0
 
     def take(self, channel: int, stamp: int, data: bytes) -> None:
+        every = self.every_ns
+        if every and stamp % every:               # (the recorder's every message: first)
+            return
         if not self.enabled:
             return
         if self._early is not None:               # robot_plant's parameters not in yet
             if len(self._early) < self.EARLY_LIMIT:
                 self._early.append((channel, stamp, data))
-            return
-        if stamp % self.every_ns:
             return
         name = self._names.get(channel)
         n = self._inputs.get(name)
