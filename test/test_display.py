@@ -366,3 +366,37 @@ def test_draw_markers_draws_a_frame_of_the_bag(contact, tmp_path):
     out = tmp_path / 'hall.png'
     assert main([str(r.bag), '--time', '0.2', '--out', str(out)]) == 0
     assert out.stat().st_size > 20_000
+
+
+def test_the_foxglove_layout_plots_fields_the_bag_has():
+    """config/foxglove/oossim.json: its 3D panel shows hall/markers; every plotted message
+    path names a recorded topic and a field its type has (rclpy's message classes)."""
+    import json
+    import re
+    from oossim_ros.ros.messages import message_class
+    layout = json.loads((ROOT / 'config/foxglove/oossim.json').read_text())
+    panels = layout['configById']
+    (three_d,) = [v for k, v in panels.items() if k.startswith('3D!')]
+    assert three_d['topics'] == {'/' + t.HALL_MARKERS.name: {'visible': True}}
+    assert three_d['followTf'] == t.FRAME_WORLD
+    types = {'/' + x.name: x.type for x in loop.recorded(True)}
+    paths = [p['value'] for k, v in panels.items() if k.startswith('Plot!') for p in v['paths']]
+    assert len(paths) >= 15
+
+    def ids(layout_node):
+        if isinstance(layout_node, str):
+            return [layout_node]
+        return ids(layout_node['first']) + ids(layout_node['second'])
+    assert sorted(ids(layout['layout'])) == sorted(panels)
+    for path in paths:
+        topic, _, fields = path.partition('.')
+        cls = message_class(types[topic])
+        for field in fields.split('.'):
+            name, index = re.fullmatch(r'(\w+)(?:\[(\d+)\])?', field).groups()
+            kind = cls.get_fields_and_field_types()[name]
+            if index is not None:
+                size = re.fullmatch(r'(\w+)\[(\d+)\]', kind)
+                assert size and int(index) < int(size.group(2)), path
+                kind = size.group(1)
+            cls = message_class(kind) if '/' in kind else None
+        assert cls is None, f'{path} is not a number'

@@ -68,7 +68,10 @@ def test_consumers_count_the_step_inputs_in_every_configuration():
 
 
 def test_derived_topic_lists():
-    assert len(loop.ALL) == len(set(loop.ALL)) == 19
+    assert len(loop.ALL) == len(set(loop.ALL)) == 22
+    # the display topics (docs/display.md): recorded, never per step
+    display = {t.ROBOT_DESCRIPTION, t.JOINT_STATES, t.HALL_MARKERS}
+    assert display <= set(loop.ALL) and not display & set(loop.ANY_STEP)
     assert t.ROBOT_STATUS in loop.ALL and t.ROBOT_STATUS not in loop.PER_STEP
     assert t.DELAY_WRENCH not in loop.PER_STEP and t.DELAY_WRENCH in loop.ANY_STEP
     assert set(loop.ANY_STEP) - set(loop.PER_STEP) == {t.DELAY_WRENCH}

@@ -16,7 +16,8 @@ from typing import Any, Callable
 import mujoco
 import numpy as np
 
-from oossim_ros.blocks.robot.arm.description import rpy_matrix
+from oossim_ros.blocks import rotation
+from oossim_ros.blocks.robot.arm.description import matrix_rpy, rpy_matrix
 from oossim_ros.display import urdf as urdf_text
 from oossim_ros.display.scene import Scene
 from oossim_ros.wire import topics as t
@@ -92,7 +93,8 @@ def robots(plant, p: dict[str, Any], scene: Scene, live=None) -> list[Robot]:
 
     if p['plant'] == 'carrier':
         names = list(plant.joint_names)
-        rpy = urdf_text.matrix_rpy(plant._r0)
+        q0 = np.asarray(plant.config.initial_orientation, float)     # S on the roll link
+        rpy = matrix_rpy(rotation.to_matrix(q0 / np.linalg.norm(q0)))
 
         def carrier_state():
             return (plant.joint_positions(), plant.joint_velocities(),
