@@ -75,8 +75,14 @@ def draw(shapes: Iterable[Shape], path, *, title: str = '', view: Sequence[float
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     shapes = list(shapes)
+    if limits is not None:          # mplot3d does not clip: leave out what lies outside
+        lo = np.array([a for a, _ in limits]) - 0.05
+        hi = np.array([b for _, b in limits]) + 0.05
+        shapes = [s for s in shapes if s.kind == TEXT or
+                  np.all((lo <= np.asarray(s.position)) & (np.asarray(s.position) <= hi))]
     fig = plt.figure(figsize=size)
     ax = fig.add_subplot(projection='3d')
+    ax.computed_zorder = False      # the floor below everything, arrows above the bodies
     polys, colors, texts, pts = [], [], [], []
     light = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
     for s in shapes:
@@ -91,12 +97,13 @@ def draw(shapes: Iterable[Shape], path, *, title: str = '', view: Sequence[float
         elif s.kind == ARROW and len(s.points) == 2:
             a, b = (np.asarray(x, float) for x in s.points)
             if np.linalg.norm(b - a) > 1e-4:
-                ax.quiver(*a, *(b - a), color=s.color[:3], linewidth=2.5, arrow_length_ratio=0.25)
+                ax.quiver(*a, *(b - a), color=s.color[:3], linewidth=2.5, arrow_length_ratio=0.25,
+                          zorder=3)
                 pts.append(np.array([a, b]))
         elif s.kind == TEXT:
             texts.append(s.text)
     ax.add_collection3d(Poly3DCollection(polys, facecolors=colors, edgecolors=(0, 0, 0, 0.15),
-                                         linewidths=0.3))
+                                         linewidths=0.3, zorder=2))
     allp = np.concatenate([p.reshape(-1, 3) for p in pts]) if pts else np.zeros((1, 3))
     if limits is None:
         lo, hi = allp.min(axis=0), allp.max(axis=0)
@@ -110,7 +117,9 @@ def draw(shapes: Iterable[Shape], path, *, title: str = '', view: Sequence[float
     ax.set_box_aspect([b - a for a, b in limits])
     floor = np.array([[limits[0][0], limits[1][0], 0], [limits[0][1], limits[1][0], 0],
                       [limits[0][1], limits[1][1], 0], [limits[0][0], limits[1][1], 0]])
-    ax.add_collection3d(Poly3DCollection([floor], facecolors=(0.85, 0.85, 0.85, 0.4)))
+    if limits[2][0] <= 0.0:
+        ax.add_collection3d(Poly3DCollection([floor], facecolors=(0.85, 0.85, 0.85, 0.4),
+                                             zorder=1))
     ax.set_xlabel('x (m)')
     ax.set_ylabel('y (m)')
     ax.set_zlabel('z (m)')

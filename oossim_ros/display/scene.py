@@ -37,9 +37,9 @@ STEEL = (0.55, 0.57, 0.6, 1.0)
 MOCKUP = (0.62, 0.72, 0.85, 1.0)
 BAR = (0.95, 0.8, 0.1, 1.0)
 WALL = (0.5, 0.5, 0.5, 0.35)
-PLANE_EXTENT = (3.0, 3.0)          # m, the slab drawn for a plane geom
+PLANE_EXTENT = (2.4, 2.4)          # m, the slab drawn for a plane geom
 PLANE_THICKNESS = 0.01             # m
-PLANE_CENTRE_Z = 1.5               # m, a vertical plane's slab is centred at this height
+PLANE_CENTRE_Z = 1.2               # m, a vertical plane's slab is centred at this height
 
 
 @dataclass(frozen=True)
