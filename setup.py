@@ -29,6 +29,7 @@ setup(
             f'composed = {PACKAGE}.ros.composed:main',
             f'analyze = {PACKAGE}.tools.analyze:main',
             f'prepare_run = {PACKAGE}.tools.prepare_run:cli',
+            f'shm_clean = {PACKAGE}.ros.middleware.shm_clean:main',
             f'oossim-analyze = {PACKAGE}.tools.analyze:main'],
     },
 )

@@ -52,11 +52,12 @@ ARGUMENTS = {
 
 
 def _package() -> tuple[Path, Path]:
-    """The package's share directory and its prepare_run executable (run with the
-    package's own interpreter: `ros2 launch` may run under another Python)."""
+    """The package's share directory and its executables' directory (prepare_run and
+    shm_clean run with the package's own interpreter: `ros2 launch` may run under
+    another Python)."""
     from ament_index_python.packages import get_package_prefix, get_package_share_directory
     return (Path(get_package_share_directory('oossim_ros')),
-            Path(get_package_prefix('oossim_ros')) / 'lib' / 'oossim_ros' / 'prepare_run')
+            Path(get_package_prefix('oossim_ros')) / 'lib' / 'oossim_ros')
 
 
 def _graph(context, *args, **kwargs):
@@ -68,7 +69,8 @@ def _graph(context, *args, **kwargs):
         raise RuntimeError(f'bag_dir {bag} already exists')
     work = Path(tempfile.mkdtemp(prefix='oossim-launch.'))
     params, nodes_file = work / 'run_parameters.yaml', work / 'nodes'
-    share, prepare = _package()
+    share, lib = _package()
+    started = time.time() - 1              # shared-memory files from here on are this run's
     argv = ['--config-dir', str(share / 'config'), '--scenario', scenario, '--bag-dir', bag,
             '--output', str(params), '--nodes-file', str(nodes_file)]
     for name, flag in FLAGS.items():
@@ -76,7 +78,7 @@ def _graph(context, *args, **kwargs):
             argv += [flag, get[name]]
     for item in get['set'].split():
         argv += ['--set', item]
-    r = subprocess.run([str(prepare), *argv], capture_output=True, text=True)
+    r = subprocess.run([str(lib / 'prepare_run'), *argv], capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(f'oossim_ros: {r.stderr.strip() or "prepare_run failed"}')
     Path(bag).parent.mkdir(parents=True, exist_ok=True)
@@ -96,6 +98,14 @@ def _graph(context, *args, **kwargs):
 
     main = node('composed') if composed else node('robot_plant')
     others = [] if composed else [node(s) for s in sections]
+    running = {id(x) for x in [main, *others]}
+
+    def ended(event, _context):
+        """Once every node has ended: Fast DDS's shared-memory files a node's exit timer
+        left (ros/middleware/shm_clean.py; run_sim.sh does the same after its run)."""
+        running.discard(id(event.action))
+        if not running:
+            subprocess.run([str(lib / 'shm_clean'), '--since', str(started)])
     return [
         LogInfo(msg=f'oossim_ros: scenario {scenario}, bag {bag}'),
         *others, main,
@@ -104,6 +114,7 @@ def _graph(context, *args, **kwargs):
             LogInfo(msg=f'oossim_ros: {"composed" if composed else "robot_plant"} finished; '
                         f'bag {bag}'),
             EmitEvent(event=Shutdown(reason='robot_plant finished'))])),
+        RegisterEventHandler(OnProcessExit(on_exit=ended)),
         RegisterEventHandler(OnShutdown(on_shutdown=[OpaqueFunction(
             function=lambda _ctx: _remove(work))])),
     ]

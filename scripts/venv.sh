@@ -38,7 +38,7 @@ _oossim_venv_setup() {
     rm -rf "$OOSSIM_ROOT/build" "$OOSSIM_ROOT"/*.egg-info
     mkdir -p "$venv/lib/oossim_ros" || return 1
     for exe in ft_sensor satellite_dynamics delay_channel tdpa robot_plant recorder servicer_arm \
-        composed analyze prepare_run; do
+        composed analyze prepare_run shm_clean; do
       [ -x "$venv/bin/$exe" ] || { echo "[venv] $exe was not installed" >&2; return 1; }
       ln -sf "$venv/bin/$exe" "$venv/lib/oossim_ros/$exe" || return 1
     done

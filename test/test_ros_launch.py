@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 
@@ -67,7 +68,13 @@ def test_ros2_launch_gives_the_bag_of_run_sim(launch_bin, tmp_path):
     assert 'robot_plant finished' in r.stdout
     assert r.stdout.count('process has finished cleanly') == 6, r.stdout[-4000:]
     assert processes_in_domain(domain) == []
-    assert shm_clean.clean(started) == []           # nothing left for run_sim's clean-up
+    # no shared memory left (a node's exit timer leaves its segments; the launch file
+    # removes them once every node has ended). Named mutexes are left out: they are open
+    # only for moments, so one of another graph on this machine looks unused too.
+    left = [f for f in Path('/dev/shm').iterdir() if f.name.startswith('fastrtps_')
+            and f.stat().st_mtime >= started]
+    used = shm_clean.in_use()
+    assert [f for f in left if str(f) not in used] == []
     ref = run_graph(['--delay-ms', '20', '--duration', '0.3', '--seed', '3', '--out',
                      tmp_path / 'run_sim'], dict(os.environ, OOSSIM_DOMAIN_ID=str(next_domain_id())))
     assert ref.returncode == 0, ref.stderr

@@ -1,6 +1,7 @@
 """Remove Fast DDS shared-memory files that a run left behind: files in /dev/shm named
 fastrtps_* / sem.fastrtps_*, created since the run started, that no live process has
-mapped or open. Used by run_sim.sh after a run.
+mapped or open. Used by run_sim.sh after a run, and by the launch files (the executable
+``<prefix>/lib/oossim_ros/shm_clean``) once every node of the launch has ended.
 
 Works around: a SIGKILLed process cannot remove its SHM segments and port files, and
 Fast DDS reclaims them only if a process that shares them survives, so /dev/shm
@@ -56,7 +57,8 @@ def main() -> None:
     ap.add_argument('--since', type=float, required=True, help='run start, seconds since epoch')
     removed = clean(ap.parse_args().since)
     if removed:
-        print(f'run_sim: removed {len(removed)} shared-memory files left by killed processes')
+        print(f'run_sim: removed {len(removed)} shared-memory files left by killed processes',
+              flush=True)
 
 
 if __name__ == '__main__':
