@@ -202,7 +202,8 @@ def test_pc_mode_off_typed_as_yaml_switches_live_and_back(cli_bin, tmp_path):
     """`ros2 param set /tdpa pc_mode off` (the CLI reads off as YAML: false) during a
     lockstep run: accepted as the mode 'off' (no "Wrong parameter type"), `ros2 param get`
     shows the string, `pc_mode standard` switches back; both switches are in the bag
-    (oossim/parameter_changes) at increasing steps, and the run goes on to the end."""
+    (oossim/parameter_changes) at increasing steps, and the run goes on to the end; an
+    integer for a double parameter (`delay_ms 5`) is taken as 5.0."""
     import yaml
     domain = next_domain_id()
     env = cli_env(cli_bin, domain)
@@ -226,6 +227,8 @@ def test_pc_mode_off_typed_as_yaml_switches_live_and_back(cli_bin, tmp_path):
         assert 'Set parameter successful' in param('set', '/tdpa', 'pc_mode', 'standard')
         refused = param('set', '/tdpa', 'pc_mode', 'on')       # YAML true: no such mode
         assert 'Setting parameter failed' in refused, refused
+        # an integer for a double, as typed: 5 ms
+        assert 'Set parameter successful' in param('set', '/delay_channel', 'delay_ms', '5')
         time.sleep(1.0)
         run.send_signal(signal.SIGINT)          # enough: stop the 30 s run here
         out, err = run.communicate(timeout=120)
@@ -234,11 +237,13 @@ def test_pc_mode_off_typed_as_yaml_switches_live_and_back(cli_bin, tmp_path):
     assert run.returncode == 130, err
     assert processes_in_domain(domain) == []
     data = read_topics(bag)
-    changes = [yaml.safe_load(m.data) for _, m, _ in data['/oossim/parameter_changes']]
+    every = [yaml.safe_load(m.data) for _, m, _ in data['/oossim/parameter_changes']]
+    changes = [c for c in every if c['node'] == '/tdpa']
     assert [c['changes'] for c in changes] == [
         {'pc_mode': {'old': 'standard', 'new': 'off'}},
-        {'pc_mode': {'old': 'off', 'new': 'standard'}}], changes
-    assert all(c['node'] == '/tdpa' for c in changes)
+        {'pc_mode': {'old': 'off', 'new': 'standard'}}], every
+    (delay,) = [c['changes'] for c in every if c['node'] == '/delay_channel']
+    assert delay == {'delay_ms': {'old': 20.0, 'new': 5.0}}
     assert 0 < changes[0]['step'] < changes[1]['step']
     assert 'written_off_J' in changes[1]
     steps = len(per_step(data['/tdpa/record']))
