@@ -19,6 +19,8 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/config/foxglove', glob('config/foxglove/*.json')),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ],
     package_data={PACKAGE: ['ros/middleware/fastdds_profile.xml']},
     install_requires=['setuptools'],
@@ -31,6 +33,8 @@ setup(
         'console_scripts': [f'{n} = {PACKAGE}.ros.entry:{n}' for n in NODES] + [
             f'composed = {PACKAGE}.ros.entry:composed',
             f'analyze = {PACKAGE}.tools.analyze:main',
+            f'prepare_run = {PACKAGE}.tools.prepare_run:cli',
+            f'shm_clean = {PACKAGE}.ros.middleware.shm_clean:main',
             f'oossim-analyze = {PACKAGE}.tools.analyze:main'],
     },
 )

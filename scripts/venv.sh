@@ -30,7 +30,7 @@ _oossim_venv_setup() {
     touch "$venv/.iface-$h" || return 1
   fi
   h="$(cd "$OOSSIM_ROOT" && cat setup.py setup.cfg package.xml \
-       $(find oossim_ros config resource -type f -not -name '*.pyc' | sort) | sha256sum | cut -c1-16)"
+       $(find oossim_ros config launch resource -type f -not -name '*.pyc' | sort) | sha256sum | cut -c1-16)"
   if [ ! -f "$venv/.pkg-$h" ]; then
     echo "[venv] installing oossim_ros into $venv" >&2
     (cd "$OOSSIM_ROOT" && python -m pip install -q --disable-pip-version-check --no-deps \
@@ -38,7 +38,7 @@ _oossim_venv_setup() {
     rm -rf "$OOSSIM_ROOT/build" "$OOSSIM_ROOT"/*.egg-info
     mkdir -p "$venv/lib/oossim_ros" || return 1
     for exe in ft_sensor satellite_dynamics delay_channel tdpa robot_plant recorder servicer_arm \
-        composed analyze; do
+        composed analyze prepare_run shm_clean; do
       [ -x "$venv/bin/$exe" ] || { echo "[venv] $exe was not installed" >&2; return 1; }
       ln -sf "$venv/bin/$exe" "$venv/lib/oossim_ros/$exe" || return 1
     done

@@ -116,3 +116,66 @@ def encode_joint_state(stamp_ns: int, frame_id: str, names: Sequence[str],
             align(8)
             out.extend(struct.pack(f'<{len(seq)}d', *seq))
     return ENCAPSULATION_LE + bytes(out)
+
+
+# visualization_msgs/Marker types (the kinds of ``display.scene.Shape``)
+MARKER_TYPES = {'arrow': 0, 'cube': 1, 'sphere': 2, 'cylinder': 3, 'line_strip': 4,
+                'line_list': 5, 'text': 9}
+
+
+def _cdr_string(text: str) -> bytes:
+    """A string's CDR bytes (length with the NUL, bytes, NUL), to be written 4-aligned."""
+    b = text.encode() + b'\0'
+    return struct.pack('<I', len(b)) + b
+
+
+_EMPTY = _cdr_string('')
+# A marker's fields from ``colors`` to ``uv_coordinates``, all left empty: colors [],
+# texture_resource '', texture (header stamp 0, frame_id '', format '', data []), uv [].
+# Written 4-aligned; every piece is a multiple of 4 bytes long but the 5-byte strings,
+# hence the pads (3 bytes after each '').
+_MIDDLE = (struct.pack('<I', 0) + _EMPTY + b'\0' * 3 + struct.pack('<iI', 0, 0) + _EMPTY +
+           b'\0' * 3 + _EMPTY + b'\0' * 3 + struct.pack('<II', 0, 0))
+_POSE = struct.Struct('<10d4fiI?')       # pose (x y z, qx qy qz qw), scale, color, lifetime,
+#                                          frame_locked
+
+
+def encode_marker_array(stamp_ns: int, frame_id: str, markers) -> bytes:
+    """visualization_msgs/MarkerArray (Jazzy: Marker with texture, uv_coordinates and
+    mesh_file, all left empty) of ``markers``: objects with ns, id, kind (a key of
+    MARKER_TYPES), position, quaternion (w, x, y, z), scale, color (r, g, b, a), points
+    and text (``display.scene.Shape``); action ADD, lifetime 0 (until replaced), not
+    frame-locked, every marker stamped ``stamp_ns`` in ``frame_id``."""
+    sec, nsec = divmod(int(stamp_ns), _NS)
+    header = struct.pack('<iI', sec, nsec) + _cdr_string(frame_id)
+    out = bytearray(struct.pack('<I', len(markers)))
+
+    def pad(n: int) -> None:
+        out.extend(b'\0' * (-len(out) % n))
+
+    for m in markers:
+        pad(4)
+        out += header
+        pad(4)
+        out += _cdr_string(m.ns)
+        pad(4)
+        out += struct.pack('<iii', int(m.id), MARKER_TYPES[m.kind], 0)
+        pad(8)
+        q = m.quaternion
+        out += _POSE.pack(*m.position, q[1], q[2], q[3], q[0], *m.scale, *m.color, 0, 0,
+                          False)
+        pad(4)
+        out += struct.pack('<I', len(m.points))
+        if len(m.points):
+            pad(8)
+            out += struct.pack(f'<{3 * len(m.points)}d', *(c for p in m.points for c in p))
+        out += _MIDDLE
+        out += _cdr_string(m.text)
+        pad(4)
+        out += _EMPTY                                   # mesh_resource
+        pad(4)
+        out += _EMPTY                                   # mesh_file: filename, data []
+        pad(4)
+        out += b'\0\0\0\0\0'                          # (data count), mesh_use_embedded_materials
+    return ENCAPSULATION_LE + bytes(out)
+
