@@ -16,8 +16,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from oossim_ros.config.schema import (ARM_PLANT, CARRIER_PLANT, DELAY_MODEL, DELAY_PATH,
-                                      FT_SENSOR_MODEL, ParameterError, Spec)
+from oossim_ros.config.schema import (ARM_PLANT, BILATERAL_TDPA, CARRIER_PLANT, DELAY_MODEL,
+                                      DELAY_PATH, FT_SENSOR_MODEL, HAPTIC_DEVICE, OPERATOR,
+                                      SPACE_LINK, TOOL_SLAVE, ParameterError, Spec)
 
 MAX_CUTOFF_TIMES_PERIOD = 0.45
 """cutoff_hz · T allowed at most (Nyquist is 0.5)."""
@@ -269,3 +270,105 @@ class DelayConfig(BlockConfig):
         'measurement_' for the measurement path)."""
         return cls.from_values({s.name: p[prefix + s.name] for s in DELAY_PATH},
                                control_period=p['control_period'], seed=seed)
+
+
+# --- telepresence ------------------------------------------------------------------------------
+@_config_of(OPERATOR)
+class OperatorConfig(BlockConfig):
+    """The operator's parameters (schema.OPERATOR; blocks.telepresence.operator)."""
+
+    control_period: float
+    model: str
+    co_contraction: float
+    target: Vector
+    reach_duration: float
+    reflex_delay: float
+    reflex_gain: float
+    reflex_velocity: float
+    fiber_length: float
+    fiber_damping: float
+    posture: Vector
+    grip_stiffness: float
+    grip_damping: float
+    msd_mass: float
+    msd_damping: float
+    msd_stiffness: float
+
+    def check(self) -> None:
+        if not 0.05 < self.posture[1] < 3.0:
+            raise _fail('posture', self.posture, 'has an elbow angle outside (0.05, 3.0) rad: '
+                        'a straight or folded elbow has no unique hand-to-joint map')
+
+
+@_config_of(HAPTIC_DEVICE)
+class HapticDeviceConfig(BlockConfig):
+    """The haptic device's parameters (schema.HAPTIC_DEVICE)."""
+
+    control_period: float
+    device_mass: float
+    device_damping: float
+    workspace_radius: float
+    workspace_height: float
+    wall_stiffness: float
+    wall_damping: float
+    force_limit: float
+    initial_position: Vector
+
+    def check(self) -> None:
+        need = 0.5 * self.wall_stiffness * self.control_period
+        if self.wall_damping < need:
+            raise _fail('wall_damping', self.wall_damping, f'is below wall_stiffness*T/2 = '
+                        f'{need:g} N*s/m: the sampled wall would not be passive')
+
+
+@_config_of(BILATERAL_TDPA)
+class BilateralTdpaConfig(BlockConfig):
+    """Both ends of the bilateral channel (schema.BILATERAL_TDPA)."""
+
+    control_period: float
+    pc_mode: str
+    force_limit: float
+    master_observer: str
+    drift_compensation: bool
+    drift_gain: float
+    drift_speed_max: float
+    drift_contact_force: float
+    beta_max: float
+    force_epsilon: float
+
+
+@_config_of(SPACE_LINK)
+class SpaceLinkConfig(DelayConfig):
+    """One direction of the space link: DelayConfig with a geostationary hop's defaults
+    (schema.SPACE_LINK)."""
+
+    control_period: float
+    delay_ms: float
+    variation_ms: float
+    variation_kind: str
+    variation_period: float
+    jitter_ms: float
+    loss_probability: float
+    loss_burst_length: float
+    initial_fill: str
+    jitter_kind: str
+    seed: int
+
+
+@_config_of(TOOL_SLAVE)
+class ToolConfig(BlockConfig):
+    """The slave's tool point and its environment (schema.TOOL_SLAVE)."""
+
+    control_period: float
+    lag: float
+    initial_position: Vector
+    environment: str
+    wall_position: float
+    wall_stiffness: float
+    wall_damping: float
+
+    def check(self) -> None:
+        need = 0.5 * self.wall_stiffness * self.control_period
+        if self.wall_damping < need:
+            raise _fail('wall_damping', self.wall_damping, f'is below wall_stiffness*T/2 = '
+                        f'{need:g} N*s/m: the sampled wall would not be passive')

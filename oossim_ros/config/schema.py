@@ -464,6 +464,96 @@ DELAY_MODEL: list[Spec] = [
     STREAM_SEED,
 ]
 
+# --- telepresence (blocks.telepresence): operator, haptic device, bilateral TDPA, space link,
+# slave tool; their nodes come later, so these are kept apart from BLOCK_PARAMETERS ----------
+OPERATOR: list[Spec] = [
+    CONTROL_PERIOD,
+    _s('model', 'arm', "the operator: arm (two-link arm, Hill-type muscles, delayed stretch "
+       "reflex) or msd (mass-spring-damper, msd_*)", ['arm', 'msd']),
+    live(_d('co_contraction', 0.03, 'tonic activation c0 of every muscle (sets the arm\'s '
+            'stiffness; the reflex gain scales with it)', 0, 1)),
+    live(_v('target', [0.0, 0.0, 0.0], 'hand target of the reach-and-hold intention (device '
+            'frame)', -0.5, 0.5, 'm')),
+    live(_d('reach_duration', 0.8, 'a new target is reached along a minimum-jerk path of this '
+            'duration', 0.01, 10, 's')),
+    _d('reflex_delay', 0.025, 'delay of the stretch reflex (short-latency, spinal)', 0, 0.2, 's'),
+    _d('reflex_gain', 16.0, 'stretch reflex: activation change per unit fibre stretch, times '
+       'the tonic activation', 0, 200),
+    _d('reflex_velocity', 0.02, 'stretch reflex: velocity sensitivity (spindle), the reflex '
+       'signal is l + reflex_velocity * dl/dt', 0, 1, 's'),
+    _d('fiber_length', 0.9, 'normalised fibre length of every muscle at the nominal posture',
+       0.55, 1.2),
+    _d('fiber_damping', 0.06, 'passive fibre damping, in F_max per v_max', 0, 1),
+    _v('posture', [-0.4, 2.0], 'shoulder and elbow angles of the nominal posture (the hand at '
+       'the device origin)', -3.2, 3.2, 'rad'),
+    _d('grip_stiffness', 20000.0, 'stiffness of the grasp between hand and handle', 10, 1e6,
+       'N/m'),
+    _d('grip_damping', 40.0, 'damping of the grasp between hand and handle', 0, 1e4, 'N*s/m'),
+    _d('msd_mass', 0.55, 'msd operator (and the arm out of its plane): hand mass', 0.01, 100,
+       'kg'),
+    _d('msd_damping', 6.5, 'msd operator: damping to the target', 0, 1e4, 'N*s/m'),
+    _d('msd_stiffness', 135.0, 'msd operator: stiffness to the target', 0, 1e5, 'N/m'),
+]
+DEVICE_FORCE_LIMIT = _d('force_limit', 12.0, 'largest force the device displays (the command '
+                        'is scaled down to it)', 0.01, 1e3, 'N')
+HAPTIC_DEVICE: list[Spec] = [
+    CONTROL_PERIOD,
+    _d('device_mass', 0.2, 'effective mass of the handle', 1e-3, 100, 'kg'),
+    _d('device_damping', 0.5, 'viscous damping of the mechanism', 0, 1e3, 'N*s/m'),
+    _d('workspace_radius', 0.08, 'workspace: radius of the cylinder about z', 1e-3, 10, 'm'),
+    _d('workspace_height', 0.11, 'workspace: height of the cylinder (centred)', 1e-3, 10, 'm'),
+    _d('wall_stiffness', 1e4, 'stiffness of the workspace walls', 0, 1e7, 'N/m'),
+    _d('wall_damping', 20.0, 'damping of the workspace walls (>= stiffness*T/2: passive when '
+       'sampled)', 0, 1e5, 'N*s/m'),
+    DEVICE_FORCE_LIMIT,
+    _v('initial_position', [0.0, 0.0, 0.0], 'initial handle position (device frame)', -10, 10,
+       'm'),
+]
+BILATERAL_TDPA: list[Spec] = [
+    CONTROL_PERIOD,
+    live(_s('pc_mode', 'standard', 'passivity controllers of both ends: off (observers only), '
+            'standard (scalar alpha, beta), optimal (the slave\'s beta per axis, towards the '
+            'drift-corrected velocity)', ['off', 'standard', 'optimal'])),
+    DEVICE_FORCE_LIMIT,
+    _s('master_observer', 'exact', "master's port energy per step: exact (T*F*(v_f + c*F), "
+       "the device's velocity over the step from its free velocity v_f and compliance c = "
+       "T/M) or sampled (T*F*v at the step's start: misses T^2*F*dF/M, which sustains a "
+       "chattering contact)", ['exact', 'sampled']),
+    _b('drift_compensation', True, "the slave adds k*(x_master - x_set) to its velocity while "
+       'the passivity margin pays for it'),
+    _d('drift_gain', 2.0, 'gain k of the drift-correcting velocity', 0, 1e3, '1/s'),
+    _d('drift_speed_max', 0.05, 'largest drift-correcting speed', 0, 10, 'm/s'),
+    _d('drift_contact_force', 0.2, 'the drift gain is scaled by F0/(F0 + |F_s|): full in free '
+       'space, faded out in contact (0: never faded)', 0, 1e3, 'N'),
+    _d('beta_max', 1.0, 'optimal mode: per-axis bound of beta (a remainder is dissipated by a '
+       'scalar beta)', 0, 1e6, 'm/(N*s)'),
+    _d('force_epsilon', 1e-3, 'optimal mode: axes with a smaller force get no beta', 0, 1e3,
+       'N'),
+]
+# one direction of the space link: the delay model with a geostationary hop's defaults
+SPACE_LINK_DEFAULTS = {'delay_ms': 300.0, 'variation_ms': 50.0, 'variation_kind': 'random',
+                       'variation_period': 10.0, 'jitter_ms': 20.0, 'loss_probability': 0.01,
+                       'loss_burst_length': 5.0, 'initial_fill': 'zero'}
+SPACE_LINK: list[Spec] = [dataclasses.replace(s, default=SPACE_LINK_DEFAULTS[s.name],
+                                              live=s.name in DELAY_LIVE)
+                          if s.name in SPACE_LINK_DEFAULTS else s for s in DELAY_MODEL]
+TOOL_SLAVE: list[Spec] = [
+    CONTROL_PERIOD,
+    _d('lag', 0.01, "time constant of the robot's first-order set-point filter (0: none)", 0,
+       10, 's'),
+    _v('initial_position', [0.0, 0.0, 0.0], 'initial tool position (slave frame)', -10, 10, 'm'),
+    live(_s('environment', 'wall', 'free space, or a wall facing -x', ['free', 'wall'])),
+    live(_d('wall_position', 0.03, 'x of the wall face (slave frame)', -10, 10, 'm')),
+    dataclasses.replace(CONTACT_STIFFNESS, name='wall_stiffness', description='wall stiffness'),
+    dataclasses.replace(CONTACT_DAMPING, name='wall_damping', description='wall damping (while '
+                        'in contact; the wall never pulls; >= stiffness*T/2: passive when '
+                        'sampled)'),
+]
+TELEPRESENCE_BLOCKS: dict[str, list[Spec]] = {
+    'operator': OPERATOR, 'haptic_device': HAPTIC_DEVICE, 'bilateral_tdpa': BILATERAL_TDPA,
+    'space_link': SPACE_LINK, 'tool_slave': TOOL_SLAVE,
+}
+
 BLOCK_PARAMETERS: dict[str, list[Spec]] = {
     'arm_plant': ARM_PLANT, 'carrier_plant': CARRIER_PLANT,
     'ft_sensor_model': FT_SENSOR_MODEL, 'delay_model': DELAY_MODEL,
