@@ -3,10 +3,12 @@ TDPA → space link → slave TDPA → tool point ⇄ environment → space link
 deterministic per seed.
 
 Step k (T = control_period):
-    F_h = operator(x_m, v_m);  F_m, P_m = master(v_m, x_m, P_s(rx));  device(F_h, F_m)
-    P_m(rx) = forward.push(P_m);  F_s = tool.force();  v_s, P_s = slave(F_s, P_m(rx))
-    tool(v_s);  P_s(rx) = backward.push(P_s)     (the master holds it from step k + 1)
-so the round trip is d_fw + d_bw + T. ``links(round_trip_ms, ...)`` splits a round trip
+    F_h = operator(x_m, v_m);  F_m, P_m = master(v_m, x_m, P_s(rx), v_f(F_h), c);
+    device(F_h, F_m);  P_m(rx) = forward.push(P_m);  F_s = tool.force();
+    v_s, P_s = slave(F_s, P_m(rx), tool.filter(v_m(rx)));  tool(v_s);
+    P_s(rx) = backward.push(P_s)                 (the master holds it from step k + 1)
+(v_f, c: the device's free velocity and compliance, for the master's exact observer), so
+the round trip is d_fw + d_bw + T. ``links(round_trip_ms, ...)`` splits a round trip
 into the two one-way configs. ``run`` records every step (``Record``).
 """
 

@@ -22,12 +22,11 @@ Slave, admittance-type (corrects the commanded velocity), v_raw = v_m(rx) throug
 set-point filter: v_s = v_raw + s·v_dc + β·F_s, with the drift correction
   drift   v_dc = k·w·(p_m(rx) + o − (x_s + T·v_raw)), ‖v_dc‖ ≤ v_max, w = F₀/(F₀ + ‖F_s‖)
           (x_s = Σ T·v_s; o aligns both at the first packet; w fades it out in contact)
-s ∈ [0, 1] is the largest share of v_dc the
-budget pays for (free where F_s·v_c ≥ 0: in free space always). β dissipates the rest
-D = T·(−F_s·v) − B⁺ when D > 0: standard β = D/(T‖F_s‖²); optimal
-(``passivity.controller.optimal_beta``) the per-axis β ≥ 0 bringing v_s closest to
-v_raw + v_dc, a scalar β for what its bound leaves.
-pc_mode 'off': no α, β, corrections (observers only).
+s ∈ [0, 1] is the largest share of v_dc the budget pays for (free where F_s·v_dc ≥ 0: in
+free space always). β dissipates the rest D = T·(−F_s·v) − B⁺ when D > 0: standard
+β = D/(T‖F_s‖²); optimal (``passivity.controller.optimal_beta``) the per-axis β ≥ 0
+bringing v_s closest to v_raw + v_dc, a scalar β for what its bound leaves.
+pc_mode 'off': no α, β, drift correction (observers only).
 """
 
 from __future__ import annotations
@@ -140,7 +139,7 @@ class SlaveTdpa(_Port):
         self.offset = (0.0, 0.0, 0.0)
         self.aligned = False
         self.beta = (0.0, 0.0, 0.0)
-        self.correction = (0.0, 0.0, 0.0)   # s·v_c, as applied
+        self.correction = (0.0, 0.0, 0.0)   # s·v_dc, as applied
         self.drift = (0.0, 0.0, 0.0)        # p_m(rx) + o − (x_s + T·v_raw)
         self.saturations = 0
 
