@@ -1,8 +1,13 @@
 """oossim_ros: a ROS 2 node graph simulating the DLR OOS-SIM on-orbit-servicing facility."""
 
+import os as _os
+import re as _re
 from importlib import metadata as _metadata
 from pathlib import Path as _Path
-import re as _re
+
+# The package renders nothing with MuJoCo: without this, importing mujoco loads its GL
+# context, whose glfw probe starts a Python subprocess (~0.3 s per process).
+_os.environ.setdefault('MUJOCO_GL', 'disable')
 
 
 def _version() -> str:

@@ -15,6 +15,39 @@ ROOT = Path(__file__).resolve().parents[1]
 _domains = itertools.count()
 
 
+def pytest_configure(config):
+    config.addinivalue_line('markers', 'graph: starts processes (node graphs, the real ros2 CLI '
+                            'or launch, tools in processes of their own)')
+    config.addinivalue_line('markers', 'slow: starts no process but takes long (a whole '
+                            'simulated scenario in the pure loop)')
+    config.addinivalue_line('markers', 'unit: neither graph nor slow: scripts/test.sh -m unit')
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.get_closest_marker('graph') is None and item.get_closest_marker('slow') is None:
+            item.add_marker(pytest.mark.unit)
+
+
+# what libraries run to find a shared library (ctypes.util.find_library): not a test's process
+_LIBRARY_LOOKUP = ('ldconfig', 'gcc', 'cc', 'ld', 'objdump', 'uname')
+
+
+@pytest.fixture(autouse=True)
+def _unit_tests_start_no_process(request, monkeypatch):
+    """A test marked unit that starts a process fails (it belongs to the graph tests)."""
+    if request.node.get_closest_marker('graph') is None:
+        start = subprocess.Popen.__init__
+
+        def refuse(self, args, *more, **kwargs):
+            first = args[0] if isinstance(args, (list, tuple)) else str(args).split()[0]
+            if os.path.basename(str(first)) in _LIBRARY_LOOKUP:
+                return start(self, args, *more, **kwargs)
+            raise AssertionError(f'{request.node.nodeid} starts a process ({first}): mark '
+                                 'it pytest.mark.graph')
+        monkeypatch.setattr(subprocess.Popen, '__init__', refuse)
+
+
 def next_domain_id() -> int:
     """A ROS_DOMAIN_ID of its own for every run (215-232, middleware.domain_ids), pid-based
     so that parallel test sessions differ."""

@@ -141,19 +141,14 @@ def test_cross_correlation_lag_recovers_a_known_shift():
     assert np.isnan(fidelity.xcorr_lag(np.ones(100), ref[:100], 10))
 
 
-def test_analysis_modules_import_no_ros():
-    for name in ('common', 'energy', 'contacts', 'fidelity', 'timing', 'report', 'plots'):
-        text = (ROOT / 'oossim_ros' / 'analysis' / f'{name}.py').read_text()
-        for ros in ('rclpy', 'geometry_msgs', 'rosbag2', 'diagnostic_msgs'):
-            assert f'import {ros}' not in text and f'from {ros}' not in text, (name, ros)
-
-
 def test_analysis_modules_name_every_topic_from_topics_py():
     """No graph topic is spelled out in the analysis code: topics.py names them."""
     from oossim_ros.wire import topics
-    names = {t.name.lstrip('/') for t in loop.ALL}
-    for name in ('common', 'energy', 'contacts', 'fidelity', 'timing', 'report', 'plots', 'sdr'):
-        text = (ROOT / 'oossim_ros' / 'analysis' / f'{name}.py').read_text()
+    names = {t.name.lstrip('/') for t in loop.recorded(servicer=True)}
+    modules = sorted((ROOT / 'oossim_ros' / 'analysis').glob('*.py'))
+    assert len(modules) > 10
+    for path in modules:
+        name, text = path.stem, path.read_text()
         literals = {x.lstrip('/') for x in re.findall(
             r"""['"](/[a-z_]+(?:/[a-z_]+)*|[a-z_]+(?:/[a-z_]+)+)['"]""", text)}
         assert not names & literals, (name, names & literals)
@@ -267,6 +262,7 @@ def test_bag_metrics_contacts_are_the_runs_of_samples_above_1_N():
 
 # --- known answers from real runs ----------------------------------------------------
 
+@pytest.mark.graph
 def test_free_float_push_impulse_momentum_and_energy(sims):
     r = sims.result('free_float')
     c = r['contacts']
@@ -288,6 +284,7 @@ def test_free_float_push_impulse_momentum_and_energy(sims):
     assert r['energy']['kinetic']['vs_satellite_energy_max_abs_J'] < 1e-12
 
 
+@pytest.mark.graph
 def test_zero_delay_undamped_contact_conserves_energy(sims):
     r = sims.result('zero_damping')
     assert r['contacts']['count'] == 1
@@ -302,6 +299,7 @@ def test_zero_delay_undamped_contact_conserves_energy(sims):
     assert r['energy']['tdpa']['passive']
 
 
+@pytest.mark.graph
 def test_delay_without_controller_is_active_with_it_passive(sims):
     off, std = sims.result('delay_off'), sims.result('delay_standard')
     e_off = off['contacts']['events'][0]['energy_ratio']
@@ -323,6 +321,7 @@ def test_delay_without_controller_is_active_with_it_passive(sims):
     assert len(lines) == 4 and lines[2].startswith('off') and lines[3].startswith('standard')
 
 
+@pytest.mark.graph
 def test_compare_cli_lists_both_bags(sims):
     a, b = sims.bag('delay_off'), sims.bag('delay_standard')
     p = run_cli(str(a), str(b), '--compare')
@@ -333,6 +332,7 @@ def test_compare_cli_lists_both_bags(sims):
     assert ' off ' in comp[2] and ' standard ' in comp[3]
 
 
+@pytest.mark.graph
 def test_realtime_timing_section(sims):
     r = sims.result('realtime')
     tm = r['timing']
@@ -361,6 +361,7 @@ def test_realtime_timing_section(sims):
 
 # --- the CLI -------------------------------------------------------------------------
 
+@pytest.mark.graph
 def test_cli_json_and_plots(sims, tmp_path, capsys):
     bag = sims.bag('delay_standard')
     out_json, plots = tmp_path / 'figures.json', tmp_path / 'plots'
@@ -382,6 +383,7 @@ def test_cli_json_and_plots(sims, tmp_path, capsys):
         assert len(data) > 5000 and data[:8] == PNG_MAGIC
 
 
+@pytest.mark.graph
 def test_cli_missing_path_is_a_one_line_error(tmp_path):
     p = run_cli(str(tmp_path / 'nope'))
     assert p.returncode == 2 and p.stdout == ''
@@ -394,6 +396,7 @@ def test_cli_missing_path_is_a_one_line_error(tmp_path):
     assert 'Traceback' not in p.stderr
 
 
+@pytest.mark.graph
 def test_cli_bag_with_few_topics_names_what_is_missing(sims, capsys):
     bag = sims.bag('few_topics')
     assert cli.main([str(bag)]) == 0

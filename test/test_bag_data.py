@@ -295,6 +295,7 @@ def test_split_bag_files_are_merged(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
+@pytest.mark.graph
 def test_real_graph_bag_equals_rosbags(tmp_path):
     """Every topic of a real run: values/stamps/log times as rosbags decodes them."""
     out = tmp_path / 'graph'
@@ -346,6 +347,7 @@ def test_real_graph_bag_equals_rosbags(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
+@pytest.mark.graph
 def test_sigkilled_writer_flushed_messages_are_read(tmp_path):
     bag_dir = tmp_path / 'killed'
     script = textwrap.dedent(f"""
@@ -628,6 +630,7 @@ def test_benchmark_bag_is_real_cdr_and_reads_back(tmp_path):
     assert {'oossim', 'oossim_bench', 'oossim_nodes', 'rosbag2'} <= set(bag.metadata)
 
 
+@pytest.mark.graph
 def test_benchmark_cli_runs(tmp_path):
     keep = tmp_path / 'kept'
     proc = subprocess.run([sys.executable, '-m', 'oossim_ros.tools.bench_decode', '--minutes',

@@ -285,6 +285,7 @@ def test_close_from_signal_handler_mid_write(tmp_path: Path):
         assert sum(1 for _ in reader.messages()) == n
 
 
+@pytest.mark.graph
 def test_sigkill_leaves_readable_prefix(tmp_path: Path):
     bag_dir = tmp_path / 'killed'
     script = textwrap.dedent(f"""
@@ -727,6 +728,7 @@ def test_concurrent_writers_and_timer_flushes(tmp_path):
             assert got[f'/t{2 * k + j}'] == [f'{k}:{i}' for i in range(j, 1500, 2)]
 
 
+@pytest.mark.graph
 def test_sigkill_at_an_arbitrary_moment_leaves_a_readable_prefix(tmp_path):
     """The writer is SIGKILLed by another process while it writes (and a timer thread
     flushes): everything up to its last completed flush is read back, in order, by mcap's
@@ -829,6 +831,7 @@ def test_close_from_a_handler_that_interrupted_flush_runs_after_it(tmp_path, mon
         assert reader.message_count == 5
 
 
+@pytest.mark.graph
 def test_bench_writer_cli_runs():
     proc = subprocess.run([sys.executable, '-m', 'oossim_ros.tools.bench_writer', '--messages',
                            '3000', '--repeat', '1', '--chunk-size', '65536'],

@@ -21,6 +21,7 @@ GRAPH_STEPS = 600
 AFTER = 5.0                         # s simulated after the capture
 
 
+@pytest.mark.graph
 def test_the_capture_graph_computes_what_the_pure_loop_computes(run_sim):
     """Both chains, the hall plant and servicer_arm as 11 processes: every per-step topic of
     the bag (the servicer's under /servicer/) equal to runner.pure_loop.run_pure's, bit for bit."""
@@ -48,6 +49,7 @@ def orbit():
     return params, result, series
 
 
+@pytest.mark.slow
 def test_the_orbit_reference_of_the_capture_conserves_momentum(orbit):
     """The same capture without robots: captured, stabilised, p and L_G conserved to the
     integration tolerance."""
@@ -61,6 +63,7 @@ def test_the_orbit_reference_of_the_capture_conserves_momentum(orbit):
     assert post['end_time'] >= AFTER - 0.02 and math.degrees(post['at_end']) < 0.1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('delay_ms', [0.0, 20.0])
 def test_the_facility_captures_the_tumbling_client(orbit, delay_ms):
     """The graph's computation (pure loop) at 0 and 20 ms delay, TDPA on: the client

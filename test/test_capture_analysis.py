@@ -13,6 +13,8 @@ from oossim_ros.analysis import capture as ca
 from oossim_ros.blocks.servicer.capture import CaptureScenario
 from oossim_ros.blocks.servicer.orbit import OrbitModel
 
+pytestmark = pytest.mark.slow     # the capture simulated in the pure loop
+
 MOMENTUM_TOLERANCE = 1e-9          # relative
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import mujoco
 import numpy as np
@@ -225,19 +224,6 @@ def test_bad_parameters_refused_by_the_plant(kw, name):
     CarrierConfig.from_values(kw)
     with pytest.raises(ValueError, match=name):
         CarrierPlant.from_params(**kw)
-
-
-def test_step_rate():
-    p = CarrierPlant.from_params()
-    tw = np.array([0.05, 0, 0, 0, 0, 0.1])
-    p.set_velocity(tw)
-    n = 3000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        p.step(tw)
-    rate = n / (time.perf_counter() - t0)
-    print(f'\nCarrierPlant.step: {rate:.0f} steps/s (substeps={p.substeps}, with contact)')
-    assert rate > 200
 
 
 def test_push_measured_exactly_after_inertial_compensation():

@@ -1,6 +1,5 @@
 """DelayModel: constant, time-varying, jittered and lossy delay channels; factory."""
 
-import time
 
 import numpy as np
 import pytest
@@ -170,18 +169,6 @@ def test_config_validation_names_the_parameter(override, name):
     DelayConfig.from_values(kw)
     with pytest.raises(ParameterError, match=rf"^parameter '{name}' = "):
         DelayConfig.from_values({**kw, **override})
-
-
-def test_step_time():
-    m = in_samples(20, variation=5, variation_kind='random', variation_period=1000,
-                   jitter=4, loss_probability=0.05, loss_burst_length=3, seed=0)
-    x, n = np.zeros(6), 20000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        m.push(x)
-    us = (time.perf_counter() - t0) / n * 1e6
-    print(f'\nDelayModel: {us:.2f} us per step (all options on)')
-    assert us < 200
 
 
 def test_missing_steps_and_a_shortened_delay():

@@ -224,6 +224,7 @@ def test_yaml_boolean_spellings_of_string_choices():
     assert parse_set('tdpa.pc_mode=off') == ('tdpa', 'pc_mode', 'off')
 
 
+@pytest.mark.graph
 def test_a_node_takes_pc_mode_off_from_its_parameters_file(tmp_path):
     """rcl reads `pc_mode: off` of a parameters file as a boolean: the node takes 'off'
     (the file's next bad value is what it refuses), and refuses `pc_mode: on`."""
@@ -327,12 +328,14 @@ def check_display(p: dict, data: dict, namespaces) -> None:
             assert f'W + E_d = {tdpa[2]:.3e} J' in arr.markers[-1].text
 
 
+@pytest.mark.graph
 def test_display_topics_of_a_contact_run(contact):
     r, data = contact
     check_display(plant_params('contact', duration=STEPS / 1000), data, [''])
     assert r.stdout.strip().splitlines()[-1] == str(r.bag)
 
 
+@pytest.mark.graph
 def test_display_topics_of_a_capture_run(capture):
     _, data = capture
     check_display(plant_params('capture', duration=STEPS / 1000), data, ['', 'servicer/'])
@@ -342,6 +345,7 @@ def test_display_topics_of_a_capture_run(capture):
     assert 'not grasped' in arr.markers[-1].text
 
 
+@pytest.mark.graph
 def test_display_changes_no_per_step_byte(tmp_path_factory, contact):
     """display_rate 0: no display message, and every per-step topic byte for byte the run's
     with the default display rate."""
@@ -357,6 +361,7 @@ def test_display_changes_no_per_step_byte(tmp_path_factory, contact):
         assert per_step(off.get(name, [])) == per_step(on.get(name, [])), name
 
 
+@pytest.mark.graph
 def test_draw_markers_draws_a_frame_of_the_bag(contact, tmp_path):
     """The picture tool reads the bag with mcap's ROS 2 decoder (an independent reader)."""
     from oossim_ros.tools.draw_markers import main, marker_frames

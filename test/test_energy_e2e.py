@@ -7,6 +7,8 @@ import pytest
 from conftest import next_domain_id, run_graph
 from oossim_ros.tools.bag_metrics import run_metrics
 
+pytestmark = pytest.mark.graph     # node graphs in processes of their own
+
 
 @pytest.fixture(scope='module')
 def delayed_runs(tmp_path_factory):

@@ -1,5 +1,6 @@
 """arm_exit ends the process with the chosen status even while the GIL is held."""
 
+import pytest
 import subprocess
 import sys
 import time
@@ -19,6 +20,7 @@ def run(code: int) -> tuple[int, float]:
     return r.returncode, time.monotonic() - t0
 
 
+@pytest.mark.graph
 def test_fires_with_its_status_while_the_gil_is_held():
     for code in (0, 7):
         rc, seconds = run(code)

@@ -13,6 +13,8 @@ from bag_io import per_step, read_topics
 from conftest import ROOT, next_domain_id
 from oossim_ros.tools.processes import nodes_in_domain
 
+pytestmark = pytest.mark.graph     # node graphs in processes of their own
+
 
 def node_pid(domain: int, name: str) -> int | None:
     return next((pid for pid, n in nodes_in_domain(domain).items() if n == name), None)

@@ -1,7 +1,6 @@
 """FtSensorModel: bias + tare, noise, Butterworth low-pass, range, quantisation, rate."""
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -353,25 +352,6 @@ def test_bad_tare_and_input_arguments():
 
 
 # ------------------------------------------------------------------ timing
-
-def test_measure_time_per_call():
-    m = sensor(1e-3, bias=(1, 2, 3, 0.1, 0.2, 0.3), noise_force_std=0.2,
-                      noise_torque_std=0.02, cutoff_hz=100.0, range_force=(500,) * 3,
-                      range_torque=(50,) * 3, resolution_force=(0.01,) * 3,
-                      resolution_torque=(0.001,) * 3, output_decimation=2, seed=1)
-    w = np.array([10.0, -20.0, 600.0, 1.0, 2.0, 3.0])  # fz saturates: every branch runs
-    m.start_tare(10**9)
-    n, best = 5000, math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            m.measure(w)
-        best = min(best, (time.perf_counter() - t0) / n)
-    print(f'\nFtSensorModel.measure, all stages on: {best * 1e6:.1f} us per call')
-    # a guard against a pathological slow-down, not a benchmark (this ran 16-56 µs
-    # depending on the machine's load)
-    assert best < 300e-6
-
 
 def test_tare_with_a_per_sample_reference_removes_only_the_bias():
     """The load changes during the tare (the payload moves): subtracting each sample's

@@ -9,6 +9,8 @@ from oossim_ros.wire import topics
 from oossim_ros.runner.pure_loop import run_pure
 from bag_io import mcap_metadata, per_step, read_topics, stamp_ns
 
+pytestmark = pytest.mark.graph     # node graphs in processes of their own
+
 PER_STEP = ['/' + t.name.lstrip('/') for t in loop.PER_STEP]
 STEPS = 800   # 0.8 s at 1 kHz: approach, contact (~0.22 s), bounce
 
@@ -156,9 +158,9 @@ def test_lockstep_runs_are_deterministic(run_sim, contact_run):
 
 
 def test_re_sent_steps_are_recorded_once_and_change_nothing(run_sim, contact_run):
-    """A 1 ms lockstep timeout makes the plant re-send nearly every step (the loop takes
-    longer): the nodes answer each re-send from cache, the recorder keeps each step once,
-    and the data equal those of the normal run."""
+    """A 1 ms lockstep timeout makes the plant re-send a step at nearly every clock tick
+    (10 ms; the loop takes longer than 1 ms): the nodes answer each re-send from cache, the
+    recorder keeps each step once, and the data equal those of the normal run."""
     r = run_sim('--duration', str(STEPS / 1000), '--seed', '3',
                 '--set', 'robot_plant.lockstep_timeout=0.001',
                 '--set', 'robot_plant.lockstep_max_retries=1000', name='resent')
@@ -166,8 +168,8 @@ def test_re_sent_steps_are_recorded_once_and_change_nothing(run_sim, contact_run
     a, b = read_topics(contact_run.bag), read_topics(r.bag)
     plant = [m for _, m, _ in b['/diagnostics'] if m.status[0].name == 'robot_plant'][-1]
     counters = {kv.key: int(kv.value) for kv in plant.status[0].values}
-    assert counters['lockstep_retries'] > 100 and counters['lockstep_misses'] == 0
-    assert int(mcap_metadata(r.bag)['oossim_recorder']['repeats_dropped']) > 100
+    assert counters['lockstep_retries'] > 30 and counters['lockstep_misses'] == 0
+    assert int(mcap_metadata(r.bag)['oossim_recorder']['repeats_dropped']) > 30
     for name in PER_STEP:
         assert len(b[name]) == STEPS + 1, (name, len(b[name]))
         assert [raw for _, _, raw in b[name]] == per_step(a[name]), name

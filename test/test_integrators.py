@@ -38,6 +38,7 @@ def test_step_euler_mode_is_step_euler():
         np.testing.assert_array_equal(x, y)
 
 
+@pytest.mark.slow
 def test_known_pulse_momentum_and_drift():
     """Every integrator delivers the applied impulse within 0.5 %; euler's position drift
     against the reference grows with T; passive never shows negative observed energy."""
@@ -97,6 +98,7 @@ def test_passive_damper_acts_along_the_contact_force():
     np.testing.assert_allclose(b.velocity[1:], [0.03, -0.02], rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_torque_free_tumbler():
     print('\ntorque-free I=diag(1,2,3), ω0=(0.01,1,0.01) rad/s, 60 s at T=10 ms:')
     res = {i: tumbler_run(i) for i in INTEGRATORS}

@@ -53,6 +53,7 @@ def test_imports_from_the_venv():
     assert {f'msg/{t}.msg' for t in TYPES} <= set(content.split())
 
 
+@pytest.mark.graph
 def test_usable_with_nothing_set():
     """The venv's interpreter (as the node executables and `ros2 run` start it) finds the
     package and its libraries without activation, AMENT_PREFIX_PATH or LD_LIBRARY_PATH:
@@ -179,6 +180,7 @@ def wire():
     return {'tdpa': bytes.fromhex(tdpa), 'plant': bytes.fromhex(plant)}
 
 
+@pytest.mark.graph
 def test_tdpa_record_between_processes(wire):
     """An rclpy publisher and a raw subscription, each its own process: same fields (the
     bytes themselves differ in the alignment padding, which is not initialised)."""
@@ -253,6 +255,7 @@ def test_bag_with_plant_record_decodes(tmp_path):
     assert all(isinstance(plain(m)['command_age'], float) for m in decoded)
 
 
+@pytest.mark.graph
 def test_bag_of_a_received_plant_record(tmp_path, wire):
     """What the recorder writes: the bytes as received from another process."""
     bag = tmp_path / 'received'

@@ -47,6 +47,7 @@ def random_case(rng):
     return F, e, bmax
 
 
+@pytest.mark.slow
 def test_closed_form_matches_scipy():
     rng = np.random.default_rng(0)
     worst_obj, worst_con, better, binding, n = -np.inf, 0.0, 0, 0, 0

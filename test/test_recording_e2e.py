@@ -13,6 +13,8 @@ import yaml
 from bag_io import read_topics
 from conftest import next_domain_id
 
+pytestmark = pytest.mark.graph     # node graphs in processes of their own
+
 
 def test_the_fastdds_profile_is_used_unless_the_user_names_one(monkeypatch):
     from oossim_ros.ros import runtime

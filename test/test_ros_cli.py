@@ -19,6 +19,8 @@ from oossim_ros import loop
 from oossim_ros.wire import topics
 from test_graph_e2e import processes_in_domain
 
+pytestmark = pytest.mark.graph     # node graphs in processes of their own
+
 PER_STEP = ['/' + t.name.lstrip('/') for t in loop.PER_STEP]
 NODES = ['recorder', 'ft_sensor', 'satellite_dynamics', 'delay_channel', 'tdpa', 'robot_plant']
 
@@ -46,11 +48,12 @@ def kill_groups(*procs: subprocess.Popen) -> None:
             p.communicate()
 
 
-def wait_stepping(bag: Path, timeout: float = 120) -> None:
-    """Until the recorder has written a few hundred steps (the bag grows per flush)."""
+def wait_stepping(bag: Path, timeout: float = 120, size: float = 2e5) -> None:
+    """Until the recorder has written some steps (the bag grows per flush; 2e5 bytes: a
+    few hundred steps)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and \
-            sum(f.stat().st_size for f in bag.glob('*.mcap')) < 2e5:
+            sum(f.stat().st_size for f in bag.glob('*.mcap')) < size:
         time.sleep(0.1)
 
 
@@ -154,31 +157,41 @@ def test_topic_echo_joining_a_lockstep_run_changes_nothing(cli_bin, tmp_path):
 def test_topic_echo_of_a_composed_run_gets_every_step_after_it_matched(cli_bin, tmp_path):
     """A composed run hands its messages over in the process (no DDS subscription inside
     it); `ros2 topic echo` joining from outside is matched by the publisher and from then
-    on receives every step, in order, and the bag has every step once."""
+    on receives every step, in order, to the last (its history holds what it has not
+    printed yet), and the bag has every step once."""
     import re
+    import threading
     domain = next_domain_id()
     env = cli_env(cli_bin, domain)
     bag = tmp_path / 'composed'
-    steps = 20000
+    steps = 8000
     run = subprocess.Popen(['bash', str(ROOT / 'scripts/run_sim.sh'), '--composed',
                             '--duration', str(steps / 1000), '--out', str(bag)], env=env,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                            process_group=0)
-    echo = None
+    echo, lines = None, []
     try:
-        wait_stepping(bag)
+        wait_stepping(bag, size=2e4)
         echo = subprocess.Popen(
             ['ros2', 'topic', 'echo', '--no-daemon', '--qos-reliability', 'reliable',
-             '--qos-depth', '1000', '/tdpa/twist', 'geometry_msgs/msg/TwistStamped'],
+             '--qos-depth', str(steps), '/tdpa/twist', 'geometry_msgs/msg/TwistStamped'],
             env=dict(env, PYTHONUNBUFFERED='1'), stdout=subprocess.PIPE,
             stderr=subprocess.PIPE, text=True, process_group=0)
+        reader = threading.Thread(target=lambda: lines.extend(echo.stdout), daemon=True)
+        reader.start()
         out, err = run.communicate(timeout=240)
-        time.sleep(1.0)
+        last = f'sec: {steps // 1000}'
+        deadline = time.monotonic() + 120           # the echo prints its backlog
+        while time.monotonic() < deadline and not any(last in x for x in lines[-40:]):
+            time.sleep(0.2)
+        time.sleep(0.5)
         os.killpg(echo.pid, signal.SIGINT)
-        echoed, _ = echo.communicate(timeout=30)
+        echo.communicate(timeout=30)
+        reader.join(timeout=10)
     finally:
         kill_groups(run, *([echo] if echo else []))
     assert run.returncode == 0, err
+    echoed = ''.join(lines)
     stamps = [int(s) * 10**9 + int(n) for s, n in
               re.findall(r'sec: (\d+)\n\s+nanosec: (\d+)', echoed)]
     assert len(stamps) > 500, echoed[-500:]

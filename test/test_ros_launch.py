@@ -22,6 +22,8 @@ from oossim_ros.ros.middleware import shm_clean
 from oossim_ros.wire import topics
 from test_graph_e2e import processes_in_domain
 
+pytestmark = pytest.mark.graph     # node graphs in processes of their own
+
 DISPLAY = [topics.JOINT_STATES.name, topics.HALL_MARKERS.name, topics.ROBOT_DESCRIPTION.name]
 
 

@@ -20,6 +20,8 @@ from oossim_ros.blocks.robot.pushes import PushSchedule
 from oossim_ros.blocks.rotation import exp, to_matrix
 from oossim_ros.tools import sdr_experiment
 
+pytestmark = pytest.mark.graph     # node graphs in processes of their own
+
 T = 1e-3
 MASS = 100.0
 INERTIA = np.diag([6.0, 8.0, 10.0])          # anisotropic: I_world is not diagonal below

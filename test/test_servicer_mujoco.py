@@ -199,6 +199,7 @@ def captures():
     return run_pinocchio_capture(), run_mujoco_capture(grasp='weld')
 
 
+@pytest.mark.slow
 def test_mujoco_capture_with_the_weld(captures):
     (ref, ref_sim), (res, sim) = captures
     s = slip(sim, 5.0)

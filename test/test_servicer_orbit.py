@@ -170,6 +170,7 @@ def capture():
     return run_capture(CaptureScenario())
 
 
+@pytest.mark.slow
 def test_capture_of_a_tumbling_client(capture):
     """(b) Client at 2 °/s about (1, 1, 0.5)/1.5 (not principal), gripper starting 0.49 m
     from the pre-grasp: the grasp closes, the momentum is conserved through it, and the
@@ -191,6 +192,7 @@ def test_capture_of_a_tumbling_client(capture):
     assert r.kinetic_energy[1] < r.kinetic_energy[0]      # the damping dissipates
 
 
+@pytest.mark.slow
 def test_capture_with_a_noisy_late_camera():
     """The same capture seen by a 25 Hz camera, 60 ms late, 0.5 mm / 0.1° noise."""
     r = run_capture(NOISY_CAMERA, NOISY_CAMERA_PARAMETERS)

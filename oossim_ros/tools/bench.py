@@ -1,12 +1,13 @@
 """Performance of the node graph against the facility's goals (scripts/bench.sh).
 
-Runs the graph: realtime at 1 kHz and at 250 Hz with a 20 ms delay, lockstep as six
-processes and composed; measures the no-ROS ceiling and the transport floor; samples
-every process's CPU time while the lockstep run steps (steady state: start-up and
-shutdown left out) and prints a table, each figure beside its goal, then the CPU per
-step of each process (where the time goes).
+Runs the graph: the pure computation alone (``block_costs``: where its time goes);
+lockstep composed and as six processes, sampling every process's CPU time while it steps
+(steady state: start-up and shutdown left out), with and without the display topics;
+realtime composed at 1 kHz and as six processes at 500 and 250 Hz, 20 ms delay (the
+playout point's exact steps and holds); the capture scenario composed and as processes.
+Prints a table, each figure beside its goal, then the CPU per step of each process.
 
-    scripts/bench.sh [--realtime-duration S] [--lockstep-duration S]
+    scripts/bench.sh [--realtime-duration S] [--lockstep-duration S] [--capture-duration S]
 """
 
 from __future__ import annotations
@@ -27,8 +28,7 @@ from oossim_ros import loop
 from oossim_ros.wire import topics
 from oossim_ros.wire.bag_reader import read_bag
 from oossim_ros.analysis.common import bag_name
-from oossim_ros.tools.hop_floor import CHAIN_HOPS, measure as hop_floor
-from oossim_ros.tools.loop_ceiling import ceiling_steps_per_second
+from oossim_ros.tools.block_costs import costs as block_costs
 from oossim_ros.tools.processes import nodes_in_domain
 from oossim_ros.tools.summary import summarize
 
@@ -112,8 +112,9 @@ def steady_cpu(bag: Path, sampler: CpuSampler) -> tuple[dict[str, float], int, f
 
 
 def realtime_figures(bag: Path, summary: dict, period: float, delay_s: float) -> dict:
-    """sim/wall, late steps, achieved loop delay (the delay channel's output age at the
-    command's step plus the command's own transport lag) against the configured delay."""
+    """sim/wall, late steps, the loop delay achieved (the delay channel's output age at
+    the command's step plus the command's age beyond one step) against the configured one,
+    and the playout point's holds (steps that applied an older command than j − A)."""
     tm = timing(summary)
     steps = max(summary['steps'], 1)
     data = read_bag(bag)
@@ -126,12 +127,32 @@ def realtime_figures(bag: Path, summary: dict, period: float, delay_s: float) ->
             achieved.append(delay[cmd] + a - period)
     achieved = np.array(achieved)
     within = float(np.mean(np.abs(achieved - delay_s) <= 1e-3 + 1e-9)) if len(achieved) else 0.0
+    exact = float(np.mean(np.abs(achieved - delay_s) <= 1e-9)) if len(achieved) else 0.0
     wall = tm.get('wall_time_ms', 0) * 1e-3
     return {'sim_wall': steps * period / wall if wall else 0.0,
             'late': tm.get('late_steps', 0) / steps, 'overruns': tm.get('overruns', 0),
             'skipped': tm.get('skipped_steps', 0), 'held': summary['held_commands'] / steps,
-            'within': within, 'achieved_p50': float(np.median(achieved)) if len(achieved) else 0,
+            'within': within, 'exact': exact,
+            'achieved_p50': float(np.median(achieved)) if len(achieved) else 0,
             'achieved_n': len(achieved)}
+
+
+Row = tuple[str, str, str, 'bool | None']
+
+
+def _realtime_rows(label: str, f: dict, duration: float) -> list[Row]:
+    return [
+        (f'{label}, {duration:g} s: simulated / wall time', f"{f['sim_wall']:.4f}", '>= 0.999',
+         f['sim_wall'] >= 0.999),
+        (f'{label}: steps run more than one period late', f"{100 * f['late']:.2f} % "
+         f"({f['overruns']:.0f} overruns, {f['skipped']:.0f} steps skipped)", '<= 0.1 %',
+         f['late'] <= 0.001 and f['skipped'] == 0),
+        (f'{label}, 20 ms delay: steps whose loop delay is within ±1 ms of 20 ms',
+         f"{100 * f['within']:.2f} % (exact: {100 * f['exact']:.2f} %; median "
+         f"{1e3 * f['achieved_p50']:.1f} ms, {f['achieved_n']} steps)", '>= 99.9 %',
+         f['within'] >= 0.999),
+        (f'{label}: playout holds (a command older than j − A applied)',
+         f"{100 * f['held']:.2f} %", '-', None)]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -140,64 +161,73 @@ def main(argv: list[str] | None = None) -> int:
                     help='simulated (= wall) seconds of each realtime run')
     ap.add_argument('--lockstep-duration', type=float, default=10.0,
                     help='simulated seconds of the lockstep runs')
+    ap.add_argument('--capture-duration', type=float, default=22.0,
+                    help='simulated seconds of the capture runs (the scenario: 22)')
     a = ap.parse_args(argv)
-    rows: list[tuple[str, str, str, bool | None]] = []
+    rows: list[Row] = []
+    per_block, pure_us = block_costs('contact', 3000)
+    capture_us = block_costs('capture', 1000)[1]
+    rows += [
+        ('pure computation per step, contact (arm): the blocks in one loop, no ROS',
+         f'{pure_us / 1e3:.3f} ms ({1e6 / pure_us:.0f} steps/s)', '<= 0.25 ms (>= 4000 steps/s)',
+         pure_us <= 250),
+        ("pure computation per step, the capture's hall", f'{capture_us / 1e3:.2f} ms',
+         '<= 1 ms', capture_us <= 1000)]
+    cpu_by: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory(prefix='oossim-bench-') as tmp:
         t = Path(tmp)
-        for rate, label in ((1000, 'realtime 1 kHz'), (250, 'realtime 250 Hz')):
-            s, _ = run_sim(t / f'rt{rate}', '--timing', 'realtime', '--rate', str(rate),
-                           '--delay-ms', '20', '--duration', f'{a.realtime_duration:g}')
-            f = realtime_figures(t / f'rt{rate}', s, 1.0 / rate, 0.020)
-            rows += [
-                (f'{label}, six processes, {a.realtime_duration:g} s: simulated / wall time',
-                 f"{f['sim_wall']:.4f}", '>= 0.999', f['sim_wall'] >= 0.999),
-                (f'{label}: steps run more than one period late', f"{100 * f['late']:.2f} % "
-                 f"({f['overruns']:.0f} overruns, {f['skipped']:.0f} steps skipped)",
-                 '<= 0.1 %', f['late'] <= 0.001 and f['skipped'] == 0),
-                (f'{label}, 20 ms delay: steps whose loop delay is within ±1 ms of 20 ms',
-                 f"{100 * f['within']:.2f} % (median {1e3 * f['achieved_p50']:.1f} ms, "
-                 f"{f['achieved_n']} steps)", '>= 99.9 %', f['within'] >= 0.999),
-                (f'{label}: steps without the command of their own step',
-                 f"{100 * f['held']:.1f} %", '-', None)]
-        ls, sampler = run_sim(t / 'ls', '--duration', f'{a.lockstep_duration:g}', sampler=True)
-        per, n, rate_steady = steady_cpu(t / 'ls', sampler)
-        co, _ = run_sim(t / 'co', '--composed', '--duration', f'{a.lockstep_duration:g}')
-        ceiling = ceiling_steps_per_second()
-        os.environ['ROS_DOMAIN_ID'] = str(random.randint(100, 199))   # private, like run_sim
-        two, one = hop_floor(2000), hop_floor(2000, in_process=True)
-    sep, comp = timing(ls)['steps_per_wall_second'], timing(co)['steps_per_wall_second']
-    depth = int(timing(ls).get('pipeline_depth', 0))
-    cpu = sum(per.values())
+        lock = f'{a.lockstep_duration:g}'
+        co, sco = run_sim(t / 'co', '--composed', '--duration', lock, sampler=True)
+        cpu_by['composed'] = steady_cpu(t / 'co', sco)[0]
+        ls, sls = run_sim(t / 'ls', '--duration', lock, sampler=True)
+        per, n, rate_steady = steady_cpu(t / 'ls', sls)
+        cpu_by['six processes'] = per
+        nd, snd = run_sim(t / 'nd', '--duration', lock, '--set', 'robot_plant.display_rate=0',
+                          sampler=True)
+        no_display = sum(steady_cpu(t / 'nd', snd)[0].values())
+        comp, sep = timing(co)['steps_per_wall_second'], timing(ls)['steps_per_wall_second']
+        cpu = sum(per.values())
+        busiest = max(per.items(), key=lambda kv: kv[1]) if per else ('-', 0.0)
+        rows += [
+            ('lockstep, composed (one process, in-process delivery): steps per wall s',
+             f'{comp:.0f}', '>= 2500', comp >= 2500),
+            ('lockstep, six processes: steps per wall s', f'{sep:.0f} (steady {rate_steady:.0f})',
+             '>= 900', sep >= 900),
+            ('six processes: the busiest process, CPU per step',
+             f'{busiest[1] / 1e3:.2f} ms ({busiest[0]})', '<= 0.6 ms', busiest[1] <= 600),
+            ('six processes: all processes, CPU per step', f'{cpu / 1e3:.2f} ms over {n} steps',
+             '<= 2.0 ms', 0 < cpu <= 2000),
+            ('display topics (30 Hz): CPU per step they add, six processes',
+             f'{(cpu - no_display):+.0f} µs ({no_display / 1e3:.2f} ms without)', '-', None)]
+        for args, label, period in ((('--composed', '--rate', '1000'),
+                                     'realtime 1 kHz, composed', 1e-3),
+                                    (('--rate', '500'), 'realtime 500 Hz, six processes', 2e-3),
+                                    (('--rate', '250'), 'realtime 250 Hz, six processes', 4e-3)):
+            name = label.split(',')[0].replace(' ', '_') + ('c' if '--composed' in args else 'p')
+            s, _ = run_sim(t / name, '--timing', 'realtime', *args, '--delay-ms', '20',
+                           '--duration', f'{a.realtime_duration:g}')
+            rows += _realtime_rows(label, realtime_figures(t / name, s, period, 0.020),
+                                   a.realtime_duration)
+        cap = f'{a.capture_duration:g}'
+        for args, label, goal in ((('--composed',), 'composed', 30), ((), 'as processes', 60)):
+            t0 = time.monotonic()
+            run_sim(t / f'cap{label[0]}', '--scenario', 'capture', '--duration', cap, *args)
+            wall = time.monotonic() - t0
+            rows.append((f'capture, {cap} s simulated, {label}: wall time of run_sim',
+                         f'{wall:.0f} s', f'<= {goal} s', wall <= goal))
     published = len(loop.PER_STEP)
     delivered = published + sum(loop.consumers().values())   # recorder + loop
-    hop = two['hop_p50_us'] * 1e-6
-    floor_sep = (depth + 1) / (CHAIN_HOPS * hop)
-    cpu_bound = os.cpu_count() / (cpu * 1e-6) if cpu else 0.0
-    rows += [
-        (f'lockstep, six processes, arm (L = 3, pipeline depth {depth}): steps per wall s',
-         f'{sep:.0f} (steady {rate_steady:.0f})', '>= 1000', sep >= 1000),
-        ('lockstep, composed (one process, one executor)', f'{comp:.0f}', '>= 2000',
-         comp >= 2000),
-        ('CPU per simulated step, all processes (lockstep, steady state)', f'{cpu / 1e3:.2f} ms '
-         f'over {n} steps', '<= 1.2 ms', 0 < cpu <= 1200),
-        ('ceiling: pure modules in one loop, no ROS', f'{ceiling:.0f} steps/s', '-', None),
-        ('ratio to the ceiling: six processes / composed',
-         f'{sep / ceiling:.2f} / {comp / ceiling:.2f}', '-', None),
-        ('transport floor (hop_floor): one hop p50 / p99, two processes; one process',
-         f"{two['hop_p50_us']:.0f} / {two['hop_p99_us']:.0f} µs; "
-         f"{one['hop_p50_us']:.0f} / {one['hop_p99_us']:.0f} µs", '-', None),
-        (f'bounds: transport ({depth + 1} steps in flight over {CHAIN_HOPS} hops) / CPU '
-         f'({os.cpu_count()} cores ÷ CPU per step)', f'{floor_sep:.0f} / {cpu_bound:.0f} steps/s',
-         '-', None),
-        ('ratio of six processes to those bounds', f'{sep / floor_sep:.2f} / '
-         f'{sep / cpu_bound if cpu_bound else 0:.2f}', '-', None),
-        ('messages per step: published / delivered (recorder + loop)',
-         f'{published} / {delivered}', '-', None)]
+    rows.append(('messages per step: published / delivered (recorder + loop)',
+                 f'{published} / {delivered}', '-', None))
     print('| figure | measured | goal | met |\n|---|---|---|---|')
     for name, value, goal, ok in rows:
         print(f"| {name} | {value} | {goal} | {'-' if ok is None else ('yes' if ok else 'no')} |")
     print('\nCPU per simulated step by process (lockstep, steady state, µs):')
-    print('  ' + '  '.join(f'{k} {v:.0f}' for k, v in per.items()) + f'  total {cpu:.0f}')
+    for mode, p in cpu_by.items():
+        print(f'  {mode}: ' + '  '.join(f'{k} {v:.0f}' for k, v in p.items()) +
+              f'  total {sum(p.values()):.0f}')
+    print('\nPure computation per step by block (contact, µs; tools/block_costs):')
+    print('  ' + '  '.join(f'{k} {v:.0f}' for k, v in per_block.items()))
     return 0
 
 
