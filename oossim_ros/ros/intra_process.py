@@ -24,7 +24,7 @@ from oossim_ros.runner.local_bus import LocalBus
 
 OUTSIDE_CHECK_S = 0.01      # how often a publisher asks DDS for outside subscribers
 
-Handler = Callable[[bytes, Any], None]     # (raw CDR, stamped fields or None)
+Handler = Callable[..., None]     # (raw CDR, stamped fields=None)
 
 
 def _latched(qos: QoSProfile) -> bool:
@@ -89,8 +89,7 @@ class IntraProcess:
         if topic in self._local and not _latched(qos):
             self.bus.subscribe(topic, lambda m: handler(*m))
         else:
-            node.create_subscription(msg_class, topic, lambda data: handler(data, None), qos,
-                                     raw=True)
+            node.create_subscription(msg_class, topic, handler, qos, raw=True)
 
     def connect(self) -> None:
         """Every node exists: wire the subscriptions (local where the process publishes)."""

@@ -71,20 +71,19 @@ class RecorderNode(OossimNode):
             offered = qos_dict(writer_qos(t))     # what the nodes' writers offer
             channel = self.writer.add_topic(resolved, t.type, [offered])
             if t.name.endswith(topics.PARAMETERS.name) and t.type == topics.PARAMETERS.type:
-                callback = lambda data, _s, ch=channel: self._on_parameters(ch, data)  # noqa: E731
+                callback = lambda data, _s=None, ch=channel: self._on_parameters(ch, data)  # noqa: E731
             elif t.name in per_step:
                 self._last_stamp[channel] = -1
                 self.display.watch(t, channel)
-                callback = lambda data, s, ch=channel: self._on_step_message(ch, data, s)  # noqa: E731
+                callback = self._step_handler(channel)
             else:
-                callback = lambda data, _s, ch=channel: self._write(ch, data)  # noqa: E731
+                callback = lambda data, _s=None, ch=channel: self._write(ch, data)  # noqa: E731
             qos = qos_for(t, depth=RECORDER_DEPTH)
             if intra is not None:      # composed: in-process (intra_process), or DDS
                 self.raw_subscription(message_class(t.type), t.name, callback, qos)
-            else:
+            else:                      # (the callback takes the raw message alone)
                 self._subs[t.name] = self.create_subscription(
-                    message_class(t.type), t.name, lambda data, cb=callback: cb(data, None),
-                    qos, raw=True)
+                    message_class(t.type), t.name, callback, qos, raw=True)
         self.counters.update(messages=0, repeats_dropped=0)
         self.drains_until_quiet = True
         self.get_logger().info(f"recording {len(chosen)} topics into {p['bag_dir']}")
@@ -101,24 +100,33 @@ class RecorderNode(OossimNode):
         self.writer.write(channel, data, now, now)
         self.counters['messages'] += 1
 
-    def _on_step_message(self, channel: int, data: bytes, stamped=None) -> None:
-        """A per-step topic: a stamp not newer than the last recorded is a re-sent step
-        (lockstep retry) and is left out, so every step is in the bag once."""
-        if stamped is not None:
-            stamp = stamped.stamp_ns
-        else:
-            try:
-                stamp = cdr.stamp_of(data)
-            except cdr.CdrError:
-                stamp = None
-        if stamp is not None and stamp <= self._last_stamp[channel]:
-            self.counters['repeats_dropped'] += 1
-            return
-        if stamp is not None:
-            self._last_stamp[channel] = stamp
-        self._write(channel, data)
-        if stamp is not None:
-            self.display.take(channel, stamp, data)
+    def _step_handler(self, channel: int):
+        """The handler of a per-step topic's messages: a stamp not newer than the last
+        recorded is a re-sent step (lockstep retry) and is left out, so every step is in
+        the bag once (one function per channel: the recorder's hot path)."""
+        write, counters, take = self.writer.write, self.counters, self.display.take
+        last = self._last_stamp
+        stamp_of, error, clock = cdr.stamp_of, cdr.CdrError, time.time_ns
+
+        def handle(data: bytes, stamped=None) -> None:
+            if stamped is not None:
+                stamp = stamped.stamp_ns
+            else:
+                try:
+                    stamp = stamp_of(data)
+                except error:
+                    stamp = None
+            if stamp is not None:
+                if stamp <= last[channel]:
+                    counters['repeats_dropped'] += 1
+                    return
+                last[channel] = stamp
+            now = clock()
+            write(channel, data, now, now)
+            counters['messages'] += 1
+            if stamp is not None:
+                take(channel, stamp, data)
+        return handle
 
     def _on_parameters(self, channel: int, data: bytes) -> None:
         self._write(channel, data)

@@ -49,8 +49,9 @@ class RobotPlantNode(OossimNode):
         commands = loop.plant_command(p)
         self._sync = StampSync(tuple(c.name for c in commands)) if len(commands) > 1 else None
         for c in commands:
-            self.raw_subscription(messages.message_class(c.type), c.name,
-                                  lambda data, stamped, c=c: self._on_command(data, stamped, c),
+            def on_command(data: bytes, stamped=None, c=c) -> None:
+                self._on_command(data, stamped, c)
+            self.raw_subscription(messages.message_class(c.type), c.name, on_command,
                                   self.input_qos(c))
         known = {t.name: t for t in loop.recorded(p['servicer'])}
         # step 0 once the graph is matched (middleware.startup); composed: every port is

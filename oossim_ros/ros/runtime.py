@@ -130,13 +130,12 @@ class OossimNode(NoDefaultEventHandlers, Node):
         return DdsPublisher(self.create_publisher(msg_class, name, qos))
 
     def raw_subscription(self, msg_class, name: str, handler, qos: QoSProfile) -> None:
-        """``handler(data, stamped)`` for every message (raw CDR; ``stamped``: the
-        publisher's fields when it is in this process, else None)."""
+        """``handler(data, stamped=None)`` for every message (raw CDR; ``stamped``: the
+        publisher's fields when it is in this process)."""
         if self.intra is not None:
             self.intra.subscription(self, msg_class, name, handler, qos)
         else:
-            self.create_subscription(msg_class, name, lambda data: handler(data, None), qos,
-                                     raw=True)
+            self.create_subscription(msg_class, name, handler, qos, raw=True)
 
     def _as_typed(self, params: list[Parameter]) -> list[Parameter]:
         """ros2 param set's values as the user meant them, in the parameter's declared type

@@ -42,7 +42,7 @@ class StepNode(OossimNode):
         slot, type_name, period_ns = topic.name, topic.type, self.period_ns
         n_fields = len(topics.LAYOUTS[type_name])
 
-        def on_message(data: bytes, stamped: cdr.Stamped | None) -> None:
+        def on_message(data: bytes, stamped: cdr.Stamped | None = None) -> None:
             if stamped is None:
                 try:
                     stamped = cdr.decode_stamped(data, n_fields)
