@@ -311,6 +311,7 @@ QUIET_S, DRAIN_LIMIT_S = 0.5, 6.0
 # composed: the executor (timers, services, outside messages) runs between in-process
 # deliveries at least this often (a spin costs ~70 µs: not once per message)
 SPIN_EVERY_S = 0.005
+STOP_CHECK_S = 0.02     # a process of its own: how often its spin checks for the stop
 
 
 def _drain_until_quiet(ex, nodes: list[OossimNode]) -> None:
@@ -328,10 +329,30 @@ def _drain_until_quiet(ex, nodes: list[OossimNode]) -> None:
             return
 
 
+def _spin_in_executor(ex, nodes: list[OossimNode], stop: list[int]) -> None:
+    """The executor's own loop handles every ready event before it waits again (one
+    wake-up for the messages that arrive together, no return to Python between them); a
+    timer ends it on a signal or a finished node. (The EventsExecutor's
+    spin_until_future_complete never returns without a timeout: bounded here.)"""
+    from rclpy.task import Future
+    done = Future()
+
+    def check() -> None:
+        if (stop or any(n.finished for n in nodes)) and not done.done():
+            done.set_result(True)
+    timer = nodes[0].create_timer(STOP_CHECK_S, check)
+    while not done.done():
+        ex.spin_until_future_complete(done, timeout_sec=0.5)
+    nodes[0].destroy_timer(timer)
+
+
 def _spin(ex, nodes: list[OossimNode], stop: list[int], intra=None) -> None:
     """Until a signal or a finished node; composed: in-process deliveries first, the
     executor every ``SPIN_EVERY_S`` meanwhile and whenever nothing is queued."""
     if intra is None:
+        if hasattr(ex, 'spin_until_future_complete'):
+            _spin_in_executor(ex, nodes, stop)
+            return
         while not stop and not any(n.finished for n in nodes):
             ex.spin_once(timeout_sec=0.05)
         return
