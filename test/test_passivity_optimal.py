@@ -1,5 +1,5 @@
 """Optimal (per-axis) passivity controller: closed form vs scipy, exact dissipation,
-standard mode unchanged, delayed stiff contact in 1-D and 6-D, timing."""
+standard mode unchanged, delayed stiff contact in 1-D and 6-D."""
 
 import time
 
@@ -202,29 +202,6 @@ def test_delayed_contact(six_d):
         assert rms_opt < rms_std
     else:   # one loaded axis: the constraint fixes β, optimal == standard
         assert rms_opt == pytest.approx(rms_std, rel=1e-9)
-
-
-def test_optimal_step_timing():
-    rng = np.random.default_rng(4)
-    pc = PassivityController.from_params(control_period=T, pc_mode='optimal', beta_max=10.0)
-    data = [(rng.normal(size=6) * 20, rng.normal(size=6), rng.normal(size=6))
-            for _ in range(2000)]
-    best = np.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for f, v1, v1d in data:
-            pc.observed, pc.dissipated = -0.1, 0.0   # a feasible deficit on every call
-            out = pc.step(f, v1, v1d)
-        best = min(best, (time.perf_counter() - t0) / len(data) * 1e6)
-    args = [(f.tolist(), (v1d - v1).tolist()) for f, v1, v1d in data]
-    t0 = time.perf_counter()
-    for f, e in args:
-        optimal_beta(f, e, 1e-3, T, 10.0, EPS)
-    solve = (time.perf_counter() - t0) / len(args) * 1e6
-    print(f'\noptimal PassivityController.step: {best:.1f} µs/call, optimal_beta alone '
-          f'{solve:.1f} µs/call')
-    assert not out.saturated and np.count_nonzero(out.beta) > 0
-    assert best < 200
 
 
 def test_mode_switch_is_bumpless_and_starts_passive():

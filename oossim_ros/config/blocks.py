@@ -66,6 +66,12 @@ class BlockConfig:
     def values(self) -> dict[str, Any]:
         return {s.name: getattr(self, s.name) for s in self.SPECS}
 
+    @classmethod
+    def from_node(cls, p: Mapping[str, Any]):
+        """The config of a node's validated parameters that have the config's names (a
+        config whose node names them otherwise overrides this)."""
+        return cls.from_values({s.name: p[s.name] for s in cls.SPECS})
+
 
 def _config_of(specs: list[Spec]):
     """Make the class a frozen dataclass of ``specs``: its annotated fields must be their
@@ -245,10 +251,6 @@ class FtCompensationConfig(BlockConfig):
     noise_torque_std: float
     seed: int
 
-    @classmethod
-    def from_node(cls, p: Mapping[str, Any]) -> FtCompensationConfig:
-        return cls.from_values({s.name: p[s.name] for s in cls.SPECS})
-
 
 @_config_of(PASSIVITY)
 class PassivityConfig(BlockConfig):
@@ -263,10 +265,6 @@ class PassivityConfig(BlockConfig):
     correction_rate: float
     channel_force_min: float
     correction_angular_rate: float
-
-    @classmethod
-    def from_node(cls, p: Mapping[str, Any]) -> PassivityConfig:
-        return cls.from_values({s.name: p[s.name] for s in cls.SPECS})
 
 
 @_config_of(DELAY_MODEL)

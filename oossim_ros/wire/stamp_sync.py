@@ -39,6 +39,10 @@ class StampSync:
             else:
                 self.stale += 1
             return self._repeat(slot, stamp)
+        if self._n == 1 and not self._pending:      # one slot: complete at once
+            self.last_stamp = stamp
+            self._recent.append(stamp)
+            return [(stamp, {slot: value})]
         pending = self._pending.get(stamp)
         if pending is None:
             pending = self._pending[stamp] = {}
@@ -49,9 +53,10 @@ class StampSync:
         if len(pending) < self._n:
             return []
         del self._pending[stamp]
-        for older in [s for s in self._pending if s < stamp]:   # can never complete now
-            del self._pending[older]
-            self.stale += 1
+        if self._pending:
+            for older in [s for s in self._pending if s < stamp]:   # can never complete now
+                del self._pending[older]
+                self.stale += 1
         self.last_stamp = stamp
         self._recent.append(stamp)
         return [(stamp, pending)]

@@ -171,21 +171,15 @@ class DCMotorBank:
         self.kd = np.array(np.broadcast_to(np.asarray(kd, float), (n,)))
         self._kp, self._kd = self.kp.tolist(), self.kd.tolist()
 
-    @property
-    def current(self) -> np.ndarray:
-        return np.array(self._i)
+    def _floats(self, value) -> list[float]:
+        return np.broadcast_to(np.asarray(value, float), (self.n,)).tolist()
 
-    @current.setter
-    def current(self, value) -> None:
-        self._i = np.broadcast_to(np.asarray(value, float), (self.n,)).tolist()
-
-    @property
-    def voltage(self) -> np.ndarray:
-        return np.array(self._v)
-
-    @voltage.setter
-    def voltage(self, value) -> None:
-        self._v = np.broadcast_to(np.asarray(value, float), (self.n,)).tolist()
+    current = property(lambda self: np.array(self._i),
+                       lambda self, value: setattr(self, '_i', self._floats(value)),
+                       doc='armature current per joint, A')
+    voltage = property(lambda self: np.array(self._v),
+                       lambda self, value: setattr(self, '_v', self._floats(value)),
+                       doc='last commanded voltage per joint (after the voltage limit), V')
 
     # --- control law ---------------------------------------------------------------------
     def command_voltage(self, q_d, qd_d, q, qd, v_ff=0.0) -> np.ndarray:
