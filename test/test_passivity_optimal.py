@@ -1,7 +1,6 @@
 """Optimal (per-axis) passivity controller: closed form vs scipy, exact dissipation,
 standard mode unchanged, delayed stiff contact in 1-D and 6-D."""
 
-import time
 
 import numpy as np
 import pytest
