@@ -14,6 +14,7 @@ PAGES = [README] + sorted((ROOT / 'docs').glob('*.md'))
 README_MAX_LINES = 250
 LINK = re.compile(r'!?\[[^\]]*\]\(([^)\s]+)\)')
 TRACKER = re.compile(r'\bissues?\s+#?\d', re.IGNORECASE)
+UNSHIPPED = re.compile(r"\bDESIGN(\.md|'s| §)")      # the design notes outside the repository
 
 
 def test_readme_is_at_most_250_lines():
@@ -62,6 +63,8 @@ def test_no_link_outside_the_repository_or_to_tracker_issues():
         assert '../shared' not in text, f'{rel} names ../shared (not shipped)'
         hit = TRACKER.search(text)
         assert hit is None, f'{rel} cites a tracker issue: {hit.group(0)!r}'
+        hit = UNSHIPPED.search(text)
+        assert hit is None, f'{rel} cites design notes that are not shipped: {hit.group(0)!r}'
 
 
 def test_every_relative_link_resolves_inside_the_repository():
