@@ -1,4 +1,4 @@
-# The capture (issue 12): the hall with both KR-120s. The client's KR-120 renders a 100 kg
+# The capture: the hall with both KR-120s. The client's KR-120 renders a 100 kg
 # client tumbling at 2 deg/s about (1, 1, 0.5) (not a principal axis of I = diag(6, 8, 10));
 # the servicer's KR-120 renders the 300 kg bus that carries the LWR on its FT sensor
 # (the servicer's chain: the sections servicer/*). servicer_arm reaches the handle on the

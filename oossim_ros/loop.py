@@ -49,7 +49,7 @@ class Block:
     outputs: tuple[Port, ...]
 
 
-# Signal flow of DESIGN §2: robot -> FT sensor -> satellite -> delay -> TDPA -> robot.
+# The signal flow: robot -> FT sensor -> satellite -> delay -> TDPA -> robot.
 BLOCKS: tuple[Block, ...] = (
     Block('ft_sensor',
           inputs=(Port(t.TCP_POSE, value='attitude'), Port(t.TCP_TWIST), Port(t.TCP_ACCEL),

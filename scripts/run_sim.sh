@@ -4,7 +4,7 @@
 #                      [--pc off|standard|optimal] [--integrator euler|passive|reference]
 #                      [--delay-variation-ms MS] [--jitter-ms MS] [--loss P]
 #                      [--measurement-delay-ms MS] [--timing lockstep|realtime] [--rate HZ]
-#                      [--seed N] [--set node.param=value ...] [--composed]
+#                      [--playout-periods A] [--seed N] [--set node.param=value ...] [--composed]
 #                      [--restart-on-failure] [--namespace NS] [--out DIR]
 # Starts the six nodes as separate processes on a private ROS_DOMAIN_ID (the executables
 # `ros2 run oossim_ros NODE` runs, <prefix>/lib/oossim_ros/NODE, started directly; with
@@ -16,7 +16,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 . "$here/venv.sh" || exit 1
 set -euo pipefail
 
-usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
 scenario=contact out="" prep_args=() composed=0 restart=0 ns=""
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -28,7 +28,7 @@ while [ $# -gt 0 ]; do
       prep_args+=("$1" "$2"); ns="${2#/}"; ns="${ns%/}"; shift 2 ;;
     --restart-on-failure) restart=1; shift ;;
     --duration|--delay-ms|--pc|--integrator|--delay-variation-ms|--jitter-ms|--loss|\
-    --measurement-delay-ms|--timing|--rate|--seed|--set)
+    --measurement-delay-ms|--timing|--rate|--playout-periods|--seed|--set)
       [ $# -ge 2 ] || { echo "run_sim: error: $1 needs a value" >&2; exit 2; }
       prep_args+=("$1" "$2"); shift 2 ;;
     -h|--help) usage; exit 0 ;;

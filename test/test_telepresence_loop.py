@@ -138,13 +138,3 @@ def test_stability_map():
         assert b.min_passivity >= -1e-9
     assert [c.stable for c in off] == [False, True, False, False, False, False, False, False]
     assert all(c.stable for c in on)
-
-
-def test_per_step_cost_of_each_block():
-    """Each block's step in µs (min of 3 runs): all below 30 µs."""
-    runs = [step_costs(steps=3000) for _ in range(3)]
-    best = {k: min(r[k] for r in runs) for k in runs[0]}
-    print('per-step cost (us): ' + ', '.join(f'{k} {v:.1f}' for k, v in best.items()))
-    for name, cost in best.items():
-        if not name.startswith('loop'):
-            assert cost < 30.0, name

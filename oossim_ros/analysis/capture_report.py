@@ -33,7 +33,7 @@ def _deg(x: float) -> float:
 
 
 def summary(fig: dict) -> dict:
-    """The figures of the README / JSON (plain numbers)."""
+    """The figures of the report / JSON (plain numbers)."""
     ev, post = fig['capture'], fig.get('post_capture') or {}
     out = {'captured': ev['captured'], 'capture_time_s': ev['time'],
            'relative_rate_at_capture_deg_s': _deg(ev.get('body_relative_rate', math.nan)),

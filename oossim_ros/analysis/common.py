@@ -1,7 +1,7 @@
 """What the analysis sections share: topic names in a bag, the exact-stamp join, series,
 the run's parameters, quaternion rotations.
 
-Conventions (see README "Node graph and topics"): every message of step k carries the
+Conventions (docs/design.md, the graph and its topics): every message of step k carries the
 stamp k·T; series are aligned by exact stamp (first occurrence of a stamp: a lockstep
 retry re-sends identical messages). Topics are named by ``oossim_ros.wire.topics`` (a
 ``Topic`` or a bag name); record fields by their names in ``topics.LAYOUTS``

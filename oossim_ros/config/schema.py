@@ -171,8 +171,8 @@ CONTROL_PERIOD = _d('control_period', 0.001, 'sample time T of the loop', 1e-4, 
 SEED = _i('seed', 0, 'seed of the random generators (noise, delay models)', 0, 2**31 - 1)
 GRAVITY = _v('gravity', [0.0, 0.0, -9.81], 'gravity vector in the world frame', -20, 20, 'm/s^2')
 TIMING = _s('timing', 'lockstep', 'lockstep: the plant steps when the command of the step is in '
-            '(sim time, deterministic); realtime: on the wall clock, newest command',
-            ['lockstep', 'realtime'])
+            '(sim time, deterministic); realtime: on the wall clock, the command of step j - A '
+            'at step j (playout_periods)', ['lockstep', 'realtime'])
 # Graph-wide: one value for the whole graph (the scenario's '/**' section, --rate, --seed,
 # --timing), declared by every node; a node whose value differs from another's is refused.
 SERVICER_GRAPH = _b('servicer', False, "the capture's graph: the servicer side (its chain under the "

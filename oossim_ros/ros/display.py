@@ -1,4 +1,4 @@
-"""The display topics (DESIGN §4; docs/display.md): for viewers, at robot_plant's
+"""The display topics (docs/display.md): for viewers, at robot_plant's
 ``display_rate``, decimated from the loop by step count, never per step.
 
 * ``PlantDisplay`` (robot_plant, one call per published state): each robot's

@@ -1,4 +1,4 @@
-"""The capture's figures (README, scenario capture): the graph's computation (``runner.pure_loop.run_pure``,
+"""The capture's figures (docs/servicer.md, scenario capture): the graph's computation (``runner.pure_loop.run_pure``,
 bit for bit the graph's bags) of ``config/capture.yaml`` at several delays, with TDPA on and
 off, the euler integrator and a noise-free sensor, each against its orbit reference.
 

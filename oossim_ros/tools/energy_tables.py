@@ -1,5 +1,5 @@
 """Run the graph over a grid of delays × passivity-controller modes (and sample times ×
-integrators) and print the README's energy tables (Markdown) from the bags."""
+integrators) and print the energy tables (Markdown, docs/results.md) from the bags."""
 
 from __future__ import annotations
 

@@ -26,7 +26,7 @@ FLAGS = (('duration', 'robot_plant', 'duration'), ('delay_ms', 'delay_channel', 
          ('delay_variation_ms', 'delay_channel', 'variation_ms'),
          ('measurement_delay_ms', 'delay_channel', 'measurement_delay_ms'),
          ('timing', WILDCARD, 'timing'), ('rate', WILDCARD, 'control_period'),
-         ('seed', WILDCARD, 'seed'))
+         ('playout_periods', WILDCARD, 'playout_periods'), ('seed', WILDCARD, 'seed'))
 
 
 def graph_spec(name: str):

@@ -8,7 +8,7 @@ standard: scalar β = −(W(k) + E_d(k−1))/(T·‖F(k)‖²) if that deficit i
 at most β_max, v2 = v1d + β·F. optimal: diagonal β closest to v1, ``optimal_beta``.
 observer='channel': W_c(k) = Σ T·F(k)ᵀ(v_m(k) − v1(k)) with the mock-up's measured twist
 v_m; a rate-limited correction c_c on top, v2 = v1d + c_c + β∘F.
-Derivation: docs/physics.md#tdpa. DESIGN.md writes v2 = v1d − β·Fc with Fc = −F.
+Derivation: docs/physics.md#tdpa (written there with Fc = −F: v2 = v1d − β·Fc).
 """
 
 from __future__ import annotations
