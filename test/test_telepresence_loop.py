@@ -4,7 +4,6 @@ issue's goals as reached in it. Each test prints its figures (run with -s)."""
 import numpy as np
 import pytest
 
-from oossim_ros.blocks.telepresence.bench import step_costs
 from oossim_ros.blocks.telepresence.bilateral_loop import FIELDS, loop
 from oossim_ros.blocks.telepresence.sweeps import (delay_threshold, oscillation, push,
                                                    stability_map)
