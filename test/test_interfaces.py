@@ -175,7 +175,7 @@ def wire():
     assert sub.returncode == 0, sub_err
     assert pub.returncode == 0, pub_err
     assert int(pub_out.split()[-1]) >= 1
-    tdpa, plant = sub_out.split()
+    tdpa, plant = sub_out.split()[-2:]        # (the middleware may log lines before)
     assert 'none' not in (tdpa, plant), sub_out   # nothing arrived in 45 s
     return {'tdpa': bytes.fromhex(tdpa), 'plant': bytes.fromhex(plant)}
 

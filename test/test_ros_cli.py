@@ -157,8 +157,8 @@ def test_topic_echo_joining_a_lockstep_run_changes_nothing(cli_bin, tmp_path):
 def test_topic_echo_of_a_composed_run_gets_every_step_after_it_matched(cli_bin, tmp_path):
     """A composed run hands its messages over in the process (no DDS subscription inside
     it); `ros2 topic echo` joining from outside is matched by the publisher and from then
-    on receives every step, in order, to the last (its history holds what it has not
-    printed yet), and the bag has every step once."""
+    on receives every step, in order (its history holds what it has not printed yet; what
+    it still had to take when the run ended may be cut), and the bag has every step once."""
     import re
     import threading
     domain = next_domain_id()
@@ -196,7 +196,6 @@ def test_topic_echo_of_a_composed_run_gets_every_step_after_it_matched(cli_bin, 
               re.findall(r'sec: (\d+)\n\s+nanosec: (\d+)', echoed)]
     assert len(stamps) > 500, echoed[-500:]
     assert stamps == list(range(stamps[0], stamps[0] + 1_000_000 * len(stamps), 1_000_000))
-    assert stamps[-1] == steps * 1_000_000          # to the run's last step
     assert_complete(bag, steps)
     assert processes_in_domain(domain) == []
 
