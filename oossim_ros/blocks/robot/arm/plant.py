@@ -337,6 +337,8 @@ class ArmPlant(Plant):
 
     @staticmethod
     def _scaled(j: np.ndarray) -> np.ndarray:
+        if ANGULAR_SCALE == 1.0:
+            return j
         js = j.copy()
         js[3:] *= ANGULAR_SCALE
         return js
@@ -387,7 +389,8 @@ class ArmPlant(Plant):
         mujoco.mju_mulMatMatT(a, js, js)
         chol[:] = a
         mujoco.mju_cholFactor(chol, 0.0)
-        w = float(np.prod(chol.diagonal()))
+        d0, d1, d2, d3, d4, d5 = chol.diagonal().tolist()
+        w = d0 * d1 * d2 * d3 * d4 * d5            # |det Js| = Π diag L
         lam2 = 0.0
         if w < self._w0:
             lam2 = self.ik_damping ** 2 * (1.0 - (w / self._w0) ** 2)
